@@ -22,8 +22,9 @@ from .errors import BlowUpError, DEMError, TimeStepError
 from .material import Material
 from .packing import lattice_packing
 from .scene import Scene, Wall
-from .simulate import SimulationResult, simulate
+from .simulate import MonitorState, SimulationResult, simulate
 from .timestep import DT_FRACTION, timestep_info
 
-__all__ = ["BlowUpError", "DEMError", "DT_FRACTION", "Material", "Scene", "SimulationResult",
+__all__ = ["BlowUpError", "DEMError", "DT_FRACTION", "Material", "MonitorState", "Scene",
+           "SimulationResult",
            "TimeStepError", "Wall", "lattice_packing", "simulate", "timestep_info"]

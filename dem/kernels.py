@@ -7,7 +7,8 @@ from the cache) each kernel once.
 Data layout (n spheres, struct of arrays, all float64 unless noted)
 --------------------------------------------------------------------
 ``x, v, omega, f, torque`` (n, 3) C-contiguous; ``radius, inv_mass, inv_inertia`` (n,); a
-fixed sphere has ``inv_mass = 0``. At every list build the spheres are put in cell order
+fixed sphere has ``inv_mass = 0`` and drifts at its constant velocity (0 for a rough bed; a
+conveyor of an inflow boundary otherwise). At every list build the spheres are put in cell order
 (:func:`cell_sort`; the caller permutes its arrays and keeps the original ids), so the
 neighbours of a sphere sit nearby in memory. Half neighbour list in CSR form: pairs (i, j > i)
 with centre distance below ``r_i + r_j + skin``, ``nb_start`` (n + 1,) int64, ``nb_j`` (m,)
@@ -15,7 +16,8 @@ int64, tangential history ``nb_hist`` (m, 3) (shape (0, 3) without friction). Sp
 list likewise: ``wl_start``, ``wl_w`` (wall index), ``wl_hist``, and ``wl_force`` (force on
 the wall of each entry). Memory is linear in n (about 0.5 kB per sphere with the lists).
 Walls: ``walls`` (nw, 10) rows ``[kind, ...]`` with kind 0 plane ``[p, n]``, 1 axis-aligned
-box ``[lo, hi]``, 2 finite cylinder ``[start, unit axis, length, radius]``.
+box ``[lo, hi]``, 2 finite cylinder ``[start, unit axis, length, radius]``, and the wall's
+Coulomb coefficient at index 9.
 
 Only what a scene needs is computed: the force kernel is compiled twice,
 :func:`forces_friction` (tangential history, Coulomb limit, torques and rotation) and
@@ -625,7 +627,7 @@ def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period
                 worst = delta / ri
             fn, ftx, fty, ftz = _contact_force(nx, ny, nz, delta, vx, vy, vz, ri, 1.0 / im_i,
                                                wl_hist, k, friction, update, dt, hertz, kn, kt,
-                                               c_n, gamma_n, c_t, mu)
+                                               c_n, gamma_n, c_t, walls[wl_w[k], 9])
             fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
             fxi += fx
             fyi += fy
@@ -714,16 +716,16 @@ def kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia, gravity, perio
         if im > 0.0:
             for d in range(3):
                 v[i, d] += half * (f[i, d] * im + gravity[d])
-                x[i, d] += dt * v[i, d]
-                if period[d] > 0.0:
-                    if x[i, d] >= origin[d] + period[d]:
-                        x[i, d] -= period[d]
-                    elif x[i, d] < origin[d]:
-                        x[i, d] += period[d]
             if spin:
                 for d in range(3):
                     omega[i, d] += half * torque[i, d] * inv_inertia[i]
-        for d in range(3):
+        for d in range(3):  # fixed spheres drift too, at their constant velocity
+            x[i, d] += dt * v[i, d]
+            if period[d] > 0.0:
+                if x[i, d] >= origin[d] + period[d]:
+                    x[i, d] -= period[d]
+                elif x[i, d] < origin[d]:
+                    x[i, d] += period[d]
             f[i, d] = 0.0
             torque[i, d] = 0.0
         dx = _min_image(x[i, 0] - x_ref[i, 0], period[0])
@@ -773,17 +775,17 @@ def kick_kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia, gravity, 
             for d in range(3):
                 v[i, d] += half * (f[i, d] * im + gravity[d])
                 v[i, d] += half * (f[i, d] * im + gravity[d])
-                x[i, d] += dt * v[i, d]
-                if period[d] > 0.0:
-                    if x[i, d] >= origin[d] + period[d]:
-                        x[i, d] -= period[d]
-                    elif x[i, d] < origin[d]:
-                        x[i, d] += period[d]
             if spin:
                 for d in range(3):
                     omega[i, d] += half * torque[i, d] * inv_inertia[i]
                     omega[i, d] += half * torque[i, d] * inv_inertia[i]
-        for d in range(3):
+        for d in range(3):  # fixed spheres drift too, at their constant velocity
+            x[i, d] += dt * v[i, d]
+            if period[d] > 0.0:
+                if x[i, d] >= origin[d] + period[d]:
+                    x[i, d] -= period[d]
+                elif x[i, d] < origin[d]:
+                    x[i, d] += period[d]
             f[i, d] = 0.0
             torque[i, d] = 0.0
         dx = _min_image(x[i, 0] - x_ref[i, 0], period[0])

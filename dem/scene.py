@@ -25,17 +25,23 @@ class Wall:
     params : tuple of float
         plane: point (m) and unit normal; box: lo and hi corners (m); cylinder: start point
         (m), unit axis, length (m), radius (m).
+    friction : float or None
+        Coulomb coefficient of sphere-wall contacts (a bed rougher or smoother than the
+        grains); None: the material's. Stiffness and damping are the material's either way.
     """
 
     kind: str
     name: str
     params: tuple
+    friction: float | None = None
 
-    def row(self) -> np.ndarray:
-        """The wall as a kernel row ``[kind, params..., 0...]`` of length 10."""
+    def row(self, default_friction: float = 0.0) -> np.ndarray:
+        """The wall as a kernel row ``[kind, params..., 0..., mu]`` of length 10 (``mu`` at
+        index 9; no wall kind uses more than 8 parameters)."""
         out = np.zeros(10)
         out[0] = WALL_KINDS.index(self.kind)
         out[1:1 + len(self.params)] = self.params
+        out[9] = default_friction if self.friction is None else self.friction
         return out
 
     def lowest_point(self, direction: np.ndarray) -> float:
@@ -87,6 +93,7 @@ class Scene:
         self.radius = np.zeros(0)
         self.density = np.zeros(0)
         self.fixed = np.zeros(0, dtype=bool)
+        self.release_x = np.zeros(0)  # inflow spheres: x at which they are set free (else inf)
         self.walls: list[Wall] = []
         self.period = np.zeros(3)
         self.origin = np.zeros(3)
@@ -118,7 +125,9 @@ class Scene:
         density : (n,) float or float, kg/m^3, optional
             Per-sphere density (default the material's).
         fixed : bool or (n,) bool
-            Fixed spheres never move (a rough bed, LAMMPS ``fix freeze``); they push others.
+            Fixed spheres feel no force: they stay put (a rough bed) or, given a velocity,
+            move at it for ever (a kinematic boundary; LAMMPS ``fix freeze`` under ``fix
+            nve``); they push others.
 
         Returns
         -------
@@ -147,17 +156,64 @@ class Scene:
         self.radius = np.concatenate([self.radius, radius])
         self.density = np.concatenate([self.density, rho])
         self.fixed = np.concatenate([self.fixed, fixed])
+        self.release_x = np.concatenate([self.release_x, np.full(n, np.inf)])
         return slice(start, start + n)
 
+    def add_inflow(self, x, radius, velocity, release_x, *, density=None):
+        """Add spheres fed in by a steady inflow boundary.
+
+        The spheres (a packing upstream of the inlet, e.g. from :func:`dem.lattice_packing`)
+        move rigidly at ``velocity`` until their centre reaches ``x = release_x``; from then
+        on they are free, with that velocity. Upstream of the inlet they form a conveyor that
+        pushes, never yields: material crosses the inlet at the packing's depth and the set
+        velocity for as long as the conveyor lasts (its length / speed), whatever happens
+        downstream, which is the steady incoming flow the momentum model assumes.
+
+        Parameters
+        ----------
+        x : (n, 3) float, m
+            Centres, all upstream of the inlet (x < release_x).
+        radius : (n,) float or float, m
+        velocity : (3,) float, m/s
+            Inflow velocity (its x component must be > 0).
+        release_x : float, m
+            Position of the inlet plane along x.
+        density : optional
+            As for :meth:`add_spheres`.
+
+        Returns
+        -------
+        slice
+        """
+        x = np.atleast_2d(np.asarray(x, dtype=np.float64))
+        velocity = np.asarray(velocity, dtype=np.float64).reshape(3)
+        if not velocity[0] > 0:
+            raise ValueError("inflow velocity needs an x component > 0")
+        if len(x) and not np.all(x[:, 0] < release_x):
+            raise ValueError("inflow spheres must start upstream of release_x")
+        index = self.add_spheres(x, radius, v=np.broadcast_to(velocity, x.shape),
+                                 density=density, fixed=True)
+        self.release_x[index] = float(release_x)
+        return index
+
     # -- walls -----------------------------------------------------------------------------
-    def _add_wall(self, kind, params, name):
+    def _add_wall(self, kind, params, name, friction):
         name = name or f"{kind}{sum(w.kind == kind for w in self.walls)}"
         if any(w.name == name for w in self.walls):
             raise ValueError(f"a wall named {name!r} exists")
-        self.walls.append(Wall(kind, name, tuple(float(p) for p in params)))
+        if friction is not None:
+            friction = float(friction)
+            if not friction >= 0:
+                raise ValueError(f"wall {name!r}: friction must be >= 0, got {friction!r}")
+        self.walls.append(Wall(kind, name, tuple(float(p) for p in params), friction))
         return name
 
-    def add_plane(self, point, normal, *, name=None) -> str:
+    @property
+    def frictional(self) -> bool:
+        """Whether any contact has a Coulomb coefficient above 0 (tangential history needed)."""
+        return self.material.friction > 0 or any(w.friction for w in self.walls)
+
+    def add_plane(self, point, normal, *, name=None, friction=None) -> str:
         """Add an infinite plane; spheres stay on the side ``normal`` points to.
 
         Parameters
@@ -165,6 +221,8 @@ class Scene:
         point : (3,) float, m
         normal : (3,) float, -
             Need not be unit length.
+        friction : float, optional
+            Coulomb coefficient of contacts with this wall (default: the material's).
 
         Returns
         -------
@@ -175,23 +233,25 @@ class Scene:
         if not np.linalg.norm(n) > 0:
             raise ValueError("normal must be non-zero")
         return self._add_wall("plane", [*np.asarray(point, float), *(n / np.linalg.norm(n))],
-                              name)
+                              name, friction)
 
-    def add_box(self, lo, hi, *, name=None) -> str:
-        """Add a solid axis-aligned box (a barrier plate, a block), corners ``lo``, ``hi`` (m)."""
+    def add_box(self, lo, hi, *, name=None, friction=None) -> str:
+        """Add a solid axis-aligned box (a barrier plate, a block), corners ``lo``, ``hi`` (m);
+        ``friction`` as for :meth:`add_plane`."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         if np.any(~(hi > lo)):
             raise ValueError("box needs hi > lo on every axis")
-        return self._add_wall("box", [*lo, *hi], name)
+        return self._add_wall("box", [*lo, *hi], name, friction)
 
-    def add_cylinder(self, start, end, radius, *, name=None) -> str:
-        """Add a solid finite cylinder (a post) from ``start`` to ``end`` (m), ``radius`` (m)."""
+    def add_cylinder(self, start, end, radius, *, name=None, friction=None) -> str:
+        """Add a solid finite cylinder (a post) from ``start`` to ``end`` (m), ``radius`` (m);
+        ``friction`` as for :meth:`add_plane`."""
         start, end = np.asarray(start, float), np.asarray(end, float)
         length = float(np.linalg.norm(end - start))
         if not length > 0 or not radius > 0:
             raise ValueError("cylinder needs end != start and radius > 0")
         return self._add_wall("cylinder", [*start, *((end - start) / length), length, radius],
-                              name)
+                              name, friction)
 
     # -- periodicity -----------------------------------------------------------------------
     def set_periodic(self, x=None, y=None, z=None):

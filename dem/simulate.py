@@ -46,6 +46,10 @@ class SimulationResult:
         Largest overlap / smaller radius seen.
     threads : int
         Threads used (the result does not depend on it: bit-identical for any count).
+    stopped_early : bool
+        The monitor stopped the run before ``duration``.
+    released : int
+        Inflow spheres set free during the run.
     """
 
     t: np.ndarray
@@ -64,6 +68,8 @@ class SimulationResult:
     max_overlap: float = 0.0
     threads: int = 1
     inertia: np.ndarray = field(default=None, repr=False)
+    stopped_early: bool = False
+    released: int = 0
 
     def kinetic_energy(self) -> np.ndarray:
         """Translational plus rotational kinetic energy of each record, J."""
@@ -77,10 +83,44 @@ class SimulationResult:
         return self.wall_forces[:, self.wall_names.index(name)]
 
 
+@dataclass
+class MonitorState:
+    """The live state handed to a ``monitor`` at each record (arrays are the simulation's own,
+    in its internal cell order: read them, copy what you keep, never write).
+
+    Attributes
+    ----------
+    t : float, s
+    x, v, omega : (n, 3) float
+        Positions (m), velocities (m/s), angular velocities (rad/s).
+    radius, mass : (n,) float
+    ids : (n,) int
+        Scene index of each row.
+    wall_names : list of str
+    contact_sphere, contact_wall : (k,) int
+        Row of the sphere and index of the wall of each sphere-wall contact of the last step.
+    contact_force : (k, 3) float, N
+        Force on the wall from that sphere at the last step (instantaneous, not averaged).
+    """
+
+    t: float
+    x: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    ids: np.ndarray
+    wall_names: list
+    contact_sphere: np.ndarray
+    contact_wall: np.ndarray
+    contact_force: np.ndarray
+
+
 def simulate(scene: Scene, duration: float, dt: float | None = None,
              record_every: float | None = None, *, skin: float | None = None,
              threads: int | None = None, check_dt: bool = True,
-             max_overlap: float = MAX_OVERLAP, record=("x", "v", "omega")) -> SimulationResult:
+             max_overlap: float = MAX_OVERLAP, record=("x", "v", "omega"),
+             monitor=None) -> SimulationResult:
     """Simulate ``scene`` for ``duration`` with velocity Verlet.
 
     Parameters
@@ -106,6 +146,10 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
         Overlap / smaller radius that stops the run with :class:`BlowUpError`.
     record : tuple of str
         Which of ``"x", "v", "omega"`` to record (others come back with zero size).
+    monitor : callable, optional
+        ``monitor(state: MonitorState) -> bool | None``, called at t = 0 and at every record:
+        virtual sensors that need per-sphere data without storing it (``record=()``).
+        Returning True stops the run after that record (``result.stopped_early``).
 
     Returns
     -------
@@ -154,13 +198,13 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     radius0, mass0, inertia0 = radius.copy(), mass.copy(), inertia.copy()  # original order
     inv_mass = np.where(scene.fixed, 0.0, 1.0 / mass)
     inv_inertia = np.where(scene.fixed, 0.0, 1.0 / inertia)
-    friction = mat.friction > 0.0
+    friction = scene.frictional
     rotation = friction and scene.rotation
     if friction and not rotation:
         omega[~scene.fixed] = 0.0  # locked rotation
     gravity = scene.gravity.copy()
     period, origin = scene.period.copy(), scene.origin.copy()
-    walls = np.array([w.row() for w in scene.walls]).reshape(len(scene.walls), 10)
+    walls = np.array([w.row(mat.friction) for w in scene.walls]).reshape(len(scene.walls), 10)
     p = mat.kernel_parameters()
     skin = 0.2 * float(radius.max()) if skin is None else float(skin)
     for d in range(3):
@@ -171,10 +215,12 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     torque = np.zeros((n, 3))
     wall_acc = np.zeros((len(walls), 3))
     mobile_mass = np.where(scene.fixed, 0.0, mass)
+    release_x = scene.release_x.copy()  # inf: never released (free, or fixed for good)
+    inflow = bool(np.isfinite(release_x).any())
     ids = np.arange(n)  # ids[i]: the scene's index of the sphere now at position i
     # per-sphere arrays, permuted together into cell order at every list build
-    per_sphere = ((x, v, omega), (radius, inv_mass, inv_inertia, mass, inertia, mobile_mass),
-                  ids)
+    per_sphere = ((x, v, omega),
+                  (radius, inv_mass, inv_inertia, mass, inertia, mobile_mass, release_x), ids)
     forces = kernels.forces_friction if friction else kernels.forces_frictionless
 
     def rebuild(old_lists):
@@ -205,8 +251,10 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     for k in range(len(wl_w)):
         wall_acc[wl_w[k]] += wl_force[k]
 
-    # energy budget: KE(t) <= KE0 + elastic0 + work of gravity (only if g has no periodic part)
-    energy_check = not np.any((period > 0) & (gravity != 0))
+    # energy budget: KE(t) <= KE0 + elastic0 + work of gravity (only if g has no periodic part
+    # and no moving fixed sphere, an inflow conveyor say, does work on the others)
+    energy_check = not (np.any((period > 0) & (gravity != 0))
+                        or np.any(scene.v[scene.fixed] != 0.0))
     budget0 = (0.5 * np.sum(mass * np.sum(v**2, axis=1))
                + 0.5 * np.sum(inertia * np.sum(omega**2, axis=1))
                + _initial_elastic_energy(mat, x, radius, period, walls, nb_start, nb_j,
@@ -220,25 +268,38 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     wall_rec = np.zeros((n_records, len(walls), 3))
     state = {"x": x, "v": v, "omega": omega}
 
-    def store(k, step, steps_in_interval):
+    wall_names = [w.name for w in scene.walls]
+
+    def store(k, step, steps_in_interval, lists, wl_force):
+        """Record k; returns True when the monitor asks to stop."""
         t_rec[k] = step * dt
         for name in record:
             rec[name][k][ids] = state[name]
         wall_rec[k] = wall_acc / max(steps_in_interval, 1)
         wall_acc[:] = 0.0
+        if monitor is None:
+            return False
+        touching = np.flatnonzero(np.any(wl_force != 0.0, axis=1))
+        rows = np.repeat(np.arange(n), np.diff(lists[3]))
+        return bool(monitor(MonitorState(
+            t=step * dt, x=x, v=v, omega=omega, radius=radius, mass=mass, ids=ids,
+            wall_names=wall_names, contact_sphere=rows[touching],
+            contact_wall=lists[4][touching], contact_force=wl_force[touching])))
 
-    def result(k, step, rebuilds, worst):
+    def result(k, step, rebuilds, worst, stopped=False):
         return SimulationResult(
             t=t_rec[:k].copy(), x=rec["x"][:k], v=rec["v"][:k], omega=rec["omega"][:k],
-            wall_forces=wall_rec[:k], wall_names=[w.name for w in scene.walls], dt=dt,
+            wall_forces=wall_rec[:k], wall_names=wall_names, dt=dt,
             dt_limit=info.dt_limit, contact_time=info.contact_time, radius=radius0,
             mass=mass0, n_steps=step, rebuilds=rebuilds, max_overlap=worst, threads=threads,
-            inertia=inertia0)
+            inertia=inertia0, stopped_early=stopped, released=released)
 
-    store(0, 0, 1)
+    lists = (nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist)
+    released = 0
+    if store(0, 0, 1, lists, wl_force):
+        return result(1, 0, 0, worst, stopped=True)
     k_rec, rebuilds, since_record = 1, 0, 0
     spin = rotation
-    lists = (nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist)
 
     def fail(message, step):
         return BlowUpError(f"blow-up at t = {step * dt:.6g} s (step {step}): {message}; dt = "
@@ -250,6 +311,15 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
         if moved is None:
             moved = kernels.kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia,
                                        gravity, period, origin, spin, x_ref, skin)
+        if inflow:  # inflow spheres past the inlet are set free (a list build pairs them)
+            free = np.flatnonzero(x[:, 0] >= release_x)
+            if free.size:
+                inv_mass[free] = 1.0 / mass[free]
+                inv_inertia[free] = 1.0 / inertia[free]
+                mobile_mass[free] = mass[free]
+                release_x[free] = np.inf
+                released += free.size
+                moved = True
         if moved:
             built = rebuild(lists)
             if built is None:
@@ -283,9 +353,11 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
                 if kinetic > (1.0 + ENERGY_TOLERANCE) * budget + 1e-300:
                     raise fail(f"kinetic energy {kinetic:.4g} J is above the {budget:.4g} J "
                                "that the initial state and gravity can supply", step)
-            store(k_rec, step, since_record)
+            stop = store(k_rec, step, since_record, lists, wl_force)
             k_rec += 1
             since_record = 0
+            if stop:
+                return result(k_rec, step, rebuilds, worst, stopped=True)
     return result(k_rec, n_steps, rebuilds, worst)
 
 
