@@ -21,7 +21,8 @@ from pipeline import __version__
 
 STATE_NAME = ".pipeline-run-state.json"
 #: Tables in OUT that the report reads.
-REPORT_TABLES = ("results.csv", "fig3_alpha_vs_b_dmax.csv", "alpha2_bands.csv", "comparison.csv")
+REPORT_TABLES = ("results.csv", "fig3_alpha_vs_b_dmax.csv", "alpha2_bands.csv", "comparison.csv",
+                 "dem_results.csv", "dem_sweep.csv", "dem_work_precision.csv")
 #: What the report writes (relative to OUT).
 REPORT_FILES = ("report/index.html", "report/report.pdf")
 
