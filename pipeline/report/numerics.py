@@ -52,6 +52,53 @@ def campaign_residual(inputs: CampaignInputs, params: ModelParameters) -> str:
             f"{np.nanmax(residual):.2e}; {int(solution.admissible.sum())} have an upstream shock.")
 
 
+#: Error columns of dem_work_precision.csv the work-precision figure plots, with their titles.
+WORK_PRECISION_ERRORS = (("error_f_peak", "F'_peak"), ("error_runup", "face runup"),
+                         ("error_front_velocity", "front velocity"))
+
+
+def work_precision_figure(table):
+    """Each error column against wall time, log-log, one marker series per particle scale.
+
+    Errors of exactly 0 (the finest run, by definition) cannot be drawn on a log axis; the
+    finest run is named in the caption instead. A panel whose column is absent says so.
+    """
+    fig = new_figure(3.6)
+    axes = fig.subplots(1, len(WORK_PRECISION_ERRORS))
+    time = numbers(table, "run_time_s")
+    scale = numbers(table, "grain_scale")
+    dt_fraction = numbers(table, "dt_fraction")
+    scales = np.unique(scale[np.isfinite(scale)]) if np.isfinite(scale).any() else np.array([np.nan])
+    markers = ("o", "s", "^", "D", "v", "P")
+    for ax, (column, title) in zip(axes, WORK_PRECISION_ERRORS, strict=True):
+        ax.set_title(title)
+        ax.set_xlabel("wall time (s)")
+        error = numbers(table, column)
+        drawn = False
+        for i, value in enumerate(scales):
+            sel = (np.isclose(scale, value) if np.isfinite(value) else np.ones(len(table), bool))
+            sel &= np.isfinite(time) & (time > 0) & np.isfinite(error) & (error > 0)
+            if not sel.any():
+                continue
+            order = np.argsort(time[sel])
+            label = f"grains × {value:g}" if np.isfinite(value) else "runs"
+            ax.plot(time[sel][order], error[sel][order], marker=markers[i % len(markers)], ls="-",
+                    label=label)
+            for x, y, f in zip(time[sel], error[sel], dt_fraction[sel], strict=True):
+                if np.isfinite(f):
+                    ax.annotate(f"{f:g}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=6)
+            drawn = True
+        if drawn:
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, f"no {column} > 0", ha="center", va="center", transform=ax.transAxes,
+                    color="0.4")
+    axes[0].set_ylabel("relative error vs the finest run (–)")
+    return fig
+
+
 def _work_precision(inputs: CampaignInputs, section: Section) -> None:
     table = inputs.work_precision
     if table is None:
@@ -62,17 +109,22 @@ def _work_precision(inputs: CampaignInputs, section: Section) -> None:
         return
     columns = [str(c) for c in table.columns]
     rows = [[format_number(v) for v in record] for record in table.itertuples(index=False)]
-    section.add(Table(columns, rows, caption=f"{WORK_PRECISION_CSV} as found.", text_columns=set()))
-    if {"run_time_s", "error"} <= set(columns):
-        def draw():
-            fig = new_figure(3.6, 6.0)
-            ax = fig.subplots()
-            ax.loglog(numbers(table, "run_time_s"), numbers(table, "error"), "o-")
-            ax.set_xlabel("run time (s)")
-            ax.set_ylabel("error (–)")
-            ax.set_title("DEM work-precision")
-            return fig
-        section.add(Figure(draw, caption="DEM error against run time.", alt="DEM work-precision"))
+    text = {i for i, c in enumerate(columns) if c in ("flags", "reference")}
+    section.add(Table(columns, rows, caption=f"{WORK_PRECISION_CSV} as found (`pipeline dem convergence`).",
+                      text_columns=text))
+    if "run_time_s" in columns and any(c in columns for c, _ in WORK_PRECISION_ERRORS):
+        finest = ""
+        if "reference" in columns:
+            ref = table[table["reference"].astype(str).str.lower() == "true"]
+            if len(ref):
+                finest = (f" The finest run (grains × {format_number(ref['grain_scale'].iloc[0], 3)}, "
+                          f"dt = {format_number(ref['dt_fraction'].iloc[0], 3)} of the contact time) is the "
+                          "reference: its errors are 0 and are not drawn.")
+        section.add(Figure(lambda: work_precision_figure(table),
+                           caption="DEM relative error of F'_peak, face runup and front velocity against "
+                           "wall time, log-log; one series per particle scale (grain size over the "
+                           "reference Dmax), points labelled with dt as a fraction of the contact time."
+                           + finest, alt="DEM work-precision"))
 
 
 def numerics_section(inputs: CampaignInputs, params: ModelParameters) -> Section:
