@@ -73,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.set_defaults(handler=_cmd_video)
 
     from pipeline import (  # commands with their own modules
+        cli_dem,
         cli_model,
         cli_reduce,
         cli_report,
@@ -81,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     cli_reduce.register(sub)
     cli_model.register(sub)
+    cli_dem.register(sub)
     cli_report.register(sub)
     cli_run.register(sub)
     return parser
@@ -153,6 +155,12 @@ def _cmd_video(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["dem"] and argv[1:2]:  # `dem OUT` has a positional: studies dispatch first
+        from pipeline import cli_dem_studies
+
+        if argv[1] in cli_dem_studies.STUDY_COMMANDS:
+            return cli_dem_studies.main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

@@ -180,6 +180,7 @@ def _cmd_fit(args) -> int:
         comparison_table,
         numeric_column,
         open_fraction,
+        read_dem_results,
         read_results,
         write_comparison_csv,
     )
@@ -212,7 +213,8 @@ def _cmd_fit(args) -> int:
         if fit.inadmissible.any() and "run_id" in results:
             ids = ", ".join(results["run_id"].astype(str)[fit.inadmissible])
             print(f"  no upstream shock at the optimum (Fr above the Froude limit): {ids}")
-    table = comparison_table(results, alpha_u=alpha_u, k=k, density_ratio=args.density_ratio)
+    table = comparison_table(results, alpha_u=alpha_u, k=k, density_ratio=args.density_ratio,
+                             dem_results=read_dem_results(args.out))
     path = write_comparison_csv(table, Path(args.out) / "comparison.csv")
     print(f"wrote {path} ({len(table)} runs)")
     return EXIT_OK

@@ -37,6 +37,36 @@ density_ratio          unless given)
 The momentum model's h1 is the depth behind the shock, not the face runup: on short unsteady
 surges the two differ by a factor of two or more, so each model is compared with the quantity
 it predicts.
+
+DEM columns (``dem_results=`` given: ``OUT/dem_results.csv`` of ``pipeline dem``)
+--------------------------------------------------------------------------------
+Appended after the columns above, matched by ``run_id`` (NaN for a run without a replicate).
+The replicate is reduced by the same rules as the experiment, so each DEM value has the
+experiment's meaning; ``*_vs_exp_rel_dev`` is (DEM - experiment)/experiment and the model
+deviations are (model - DEM)/DEM. The models are evaluated at the replicate's own Froude number
+and open fraction (a periodic slice's B can differ slightly from the flume's).
+
+============================  ===================================================================
+column                        meaning
+============================  ===================================================================
+dem_froude                    Fr of the replicate; dem_froude_vs_exp_rel_dev
+dem_velocity_m_s, dem_depth_m v and h of the replicate (same video rules on the DEM tracks), with
+                              ``_vs_exp_rel_dev``
+dem_p_peak_pa, dem_f_peak_n_per_m   P_peak, F'_peak from the virtual barrier sensors, with
+                              ``_vs_exp_rel_dev``
+dem_alpha1, dem_alpha2        the replicate's coefficients, with ``_vs_exp_rel_dev``
+dem_runup_m, dem_runup_ratio  face runup and runup / h, with ``_vs_exp_rel_dev``
+dem_B, dem_b_over_dmax        the replicate's open fraction and b / (its Dmax)
+dem_shock_depth_ratio         the replicate's h1/h0 (depth behind the shock at the station)
+dem_H_momentum                eq. 5 at dem_froude, dem_B (alpha_u, k, density_ratio as above), vs
+dem_H_momentum_rel_dev        dem_shock_depth_ratio
+dem_H_jump, _rel_dev          the hydraulic jump at dem_froude, vs dem_shock_depth_ratio
+dem_H_energy, _rel_dev        point-mass runup 1 + dem_froude^2/2, vs dem_runup_ratio
+dem_max_abs_momentum_rel_dev  the largest |dem_H_momentum_rel_dev| over all runs (the reference
+                              paper reports < 15.6 % between eq. 5 and its DEM)
+dem_n_particles, dem_wall_s,  particles, wall-clock time and simulated time of the replicate
+dem_simulated_s
+============================  ===================================================================
 """
 from __future__ import annotations
 
@@ -52,10 +82,12 @@ from pipeline.analytical.momentum import momentum_runup_froude_limit, solve_mome
 
 __all__ = [
     "COMPARISON_COLUMNS",
+    "DEM_COMPARISON_COLUMNS",
     "RUNUP_TABLE_COLUMNS",
     "comparison_table",
     "numeric_column",
     "open_fraction",
+    "read_dem_results",
     "read_results",
     "runup_table",
     "write_comparison_csv",
@@ -72,6 +104,22 @@ COMPARISON_COLUMNS = (
     "runup_ratio", "H_energy", "H_energy_rel_dev",
     "alpha1", "alpha2", "alpha2_load", "alpha2_load_rel_dev",
     "froude_limit", "alpha_u", "k", "density_ratio",
+)
+
+#: DEM values compared with the experiment's: (comparison column stem, results.csv column).
+DEM_VS_EXPERIMENT = (
+    ("froude", "froude"), ("velocity_m_s", "velocity_m_s"), ("depth_m", "depth_m"),
+    ("p_peak_pa", "p_peak_pa"), ("f_peak_n_per_m", "f_peak_n_per_m"), ("alpha1", "alpha1"),
+    ("alpha2", "alpha2"), ("runup_m", "runup_m"), ("runup_ratio", "runup_ratio"),
+)
+#: Columns appended by ``comparison_table(..., dem_results=...)``, in order (module docstring).
+DEM_COMPARISON_COLUMNS = tuple(
+    c for stem, _ in DEM_VS_EXPERIMENT for c in (f"dem_{stem}", f"dem_{stem}_vs_exp_rel_dev")
+) + (
+    "dem_B", "dem_b_over_dmax", "dem_shock_depth_ratio",
+    "dem_H_momentum", "dem_H_momentum_rel_dev", "dem_H_jump", "dem_H_jump_rel_dev",
+    "dem_H_energy", "dem_H_energy_rel_dev", "dem_max_abs_momentum_rel_dev",
+    "dem_n_particles", "dem_wall_s", "dem_simulated_s",
 )
 
 
@@ -126,7 +174,7 @@ def open_fraction(results: pd.DataFrame) -> np.ndarray:
 
 
 def comparison_table(results: pd.DataFrame, alpha_u: float, k: float = 1.0,
-                     density_ratio: float = 1.0) -> pd.DataFrame:
+                     density_ratio: float = 1.0, *, dem_results: pd.DataFrame | None = None) -> pd.DataFrame:
     """Measured vs analytical runup and load per run (pure: no I/O).
 
     Parameters
@@ -140,11 +188,15 @@ def comparison_table(results: pd.DataFrame, alpha_u: float, k: float = 1.0,
         Earth-pressure coefficient, used by eq. 5, the jump and the load model alike.
     density_ratio : float, dimensionless
         rho1/rho0 for eq. 5.
+    dem_results : pandas.DataFrame, optional
+        ``dem_results.csv`` (the results columns of each run's DEM replicate, plus
+        ``dem_n_particles``, ``dem_wall_s``, ``dem_simulated_s``): appends the DEM columns.
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`COMPARISON_COLUMNS` (defined in the module docstring).
+        Columns :data:`COMPARISON_COLUMNS`, then :data:`DEM_COMPARISON_COLUMNS` when
+        ``dem_results`` is given (defined in the module docstring).
     """
     n = len(results)
     with np.errstate(invalid="ignore"):
@@ -176,7 +228,43 @@ def comparison_table(results: pd.DataFrame, alpha_u: float, k: float = 1.0,
         "alpha_u": np.full(n, float(alpha_u)), "k": np.full(n, float(k)),
         "density_ratio": np.full(n, float(density_ratio)),
     }, columns=list(COMPARISON_COLUMNS))
+    if dem_results is not None:
+        table = pd.concat([table, _dem_columns(results, dem_results, alpha_u, k, density_ratio)], axis=1)
     return table
+
+
+def _dem_columns(results: pd.DataFrame, dem_results: pd.DataFrame, alpha_u: float, k: float,
+                 density_ratio: float) -> pd.DataFrame:
+    """The DEM columns of the comparison, one row per row of ``results`` (module docstring)."""
+    ids = results["run_id"].astype(str) if "run_id" in results else pd.Series([""] * len(results))
+    dem = dem_results.copy()
+    dem["run_id"] = dem["run_id"].astype(str) if "run_id" in dem else ""
+    dem = dem.drop_duplicates("run_id", keep="last").set_index("run_id").reindex(ids.to_numpy())
+    dem = dem.reset_index(drop=True)
+    out: dict[str, np.ndarray] = {}
+    for stem, column in DEM_VS_EXPERIMENT:
+        value = numeric_column(dem, column)
+        out[f"dem_{stem}"] = value
+        out[f"dem_{stem}_vs_exp_rel_dev"] = _rel_dev(value, numeric_column(results, column))
+    with np.errstate(invalid="ignore"):
+        fr = np.where(out["dem_froude"] >= 0, out["dem_froude"], np.nan)
+    b = open_fraction(dem)
+    shock, runup = numeric_column(dem, "shock_depth_ratio"), numeric_column(dem, "runup_ratio")
+    H_momentum = solve_momentum(fr, b, alpha_u, k, density_ratio).H
+    H_jump, H_energy = jump_runup(fr, k), energy_runup(fr)
+    momentum_dev = _rel_dev(H_momentum, shock)
+    finite = np.abs(momentum_dev[np.isfinite(momentum_dev)])
+    out.update({
+        "dem_B": b, "dem_b_over_dmax": numeric_column(dem, "b_over_dmax"), "dem_shock_depth_ratio": shock,
+        "dem_H_momentum": H_momentum, "dem_H_momentum_rel_dev": momentum_dev,
+        "dem_H_jump": H_jump, "dem_H_jump_rel_dev": _rel_dev(H_jump, shock),
+        "dem_H_energy": H_energy, "dem_H_energy_rel_dev": _rel_dev(H_energy, runup),
+        "dem_max_abs_momentum_rel_dev": np.full(len(results), float(finite.max()) if finite.size else np.nan),
+        "dem_n_particles": numeric_column(dem, "dem_n_particles"),
+        "dem_wall_s": numeric_column(dem, "dem_wall_s"),
+        "dem_simulated_s": numeric_column(dem, "dem_simulated_s"),
+    })
+    return pd.DataFrame(out, columns=list(DEM_COMPARISON_COLUMNS))
 
 
 def read_results(out_dir: Path) -> pd.DataFrame:
@@ -190,6 +278,14 @@ def read_results(out_dir: Path) -> pd.DataFrame:
     path = Path(out_dir) / "results.csv"
     if not path.is_file():
         raise FileNotFoundError(f"{path} not found: run `pipeline reduce {out_dir}` first")
+    return pd.read_csv(path, dtype={"run_id": str, "barrier_type": str, "flags": str})
+
+
+def read_dem_results(out_dir: Path) -> pd.DataFrame | None:
+    """``OUT/dem_results.csv`` (written by ``pipeline dem``) as a DataFrame, or None if absent."""
+    path = Path(out_dir) / "dem_results.csv"
+    if not path.is_file():
+        return None
     return pd.read_csv(path, dtype={"run_id": str, "barrier_type": str, "flags": str})
 
 

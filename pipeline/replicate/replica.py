@@ -1,0 +1,299 @@
+"""One run's DEM replicate: settle, release, simulate with virtual sensors, and turn the records
+into a :class:`pipeline.run.Run` of the same shape as an experiment, so that
+:func:`pipeline.reduce.reduction.reduce_run` reduces it exactly like one.
+
+* :func:`replicate_task` (``spec -> result``, both plain data: picklable for
+  :func:`pipeline.scaleout.map_tasks`) runs the simulation; it opens no file.
+  ``spec = {"run_id", "manifest", "config" (DemConfig.to_dict()), "pore_pressure_ratio"
+  (the run's measured u/sigma or None), "files" (optional: the file that set each ``dem.*``
+  field, for messages), "threads" (optional, default 1: runs go in parallel as tasks, not
+  threads, and a shared two-core machine loses more than it gains from numba threads)}``.
+* :func:`replica_run` and :func:`reduce_replicate` build the replica Run and reduce it
+  (numerics only); the stage (:mod:`pipeline.replicate.stage`) does the file I/O.
+
+The release (DESIGN.md section 7): the grains of :func:`pipeline.replicate.scene.build_scene`
+first settle behind the closed gate (plane x = 0) until their rms speed is below 2 % of
+sqrt(g Dmax) (at most ``SETTLE_MAX_S``); the settled packing is released at rest at t = 0, the
+gate removed (the DAQ trigger is t = 0 in the experiments too). The flow then runs for
+``dem.duration_s`` or until the stop rule of :mod:`pipeline.replicate.sensors` holds.
+
+The replica's manifest is the run's with what the replicate actually is: ``material.d_max_m``
+the replicate's grain size, ``flume.width_m`` and ``barrier.n_slits`` the simulated slice,
+``material.bulk_density_kg_m3`` the grains' bulk density measured at the depth station in the
+approach flow (mean over the records before the reflected shock where the depth is at least
+half its maximum; its standard deviation as ``_u``; a flow too thin there for a bulk density,
+under two grain diameters, gets the release's 0.6 rho_s, flag ``dem_density_assumed``), the barrier and basal sensors it emulates
+(``gain_rel_u = 0``: no calibration), no ``[reduce]`` overrides of v and h (the DEM measures its
+own), the static-load window matched to the stop rule (``static_window_s = 0.2``,
+``static_min_delay_s = 0.1``), and a ``dem`` source. Channels start ``PRE_TRIGGER_S`` before
+t = 0 with the state at rest behind the gate (exact: nothing moves before the release), so the
+reduction's noise window sees an exactly quiet sensor. A flow that never reaches the depth
+station has no approach depth (NaN, flag ``no_depth``), not h = 0.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+import dem
+from dem.simulate import MAX_OVERLAP
+from pipeline import __version__
+from pipeline.physics import G_M_S2
+from pipeline.reduce.reduction import ReducedRun, reduce_run
+from pipeline.replicate.config import DemConfig
+from pipeline.replicate.scene import RELEASE_SOLID_FRACTION, ReplicaScene, build_scene
+from pipeline.replicate.sensors import VirtualSensors
+from pipeline.run import Run, Source
+from pipeline.video.measure import measure
+
+#: Longest settling behind the gate, s (simulated).
+SETTLE_MAX_S = 1.0
+#: Settled: rms grain speed below this fraction of sqrt(g Dmax).
+SETTLE_SPEED_FRACTION = 0.02
+#: Settling is never shorter than this, s.
+SETTLE_MIN_S = 0.05
+#: Settling check interval, s.
+SETTLE_RECORD_S = 0.005
+#: Samples before t = 0 in the replica's channels, s.
+PRE_TRIGGER_S = 0.05
+#: Static-load window of the replica's reduction, s (inside the 0.3 s static hold of the stop rule).
+REPLICA_STATIC_WINDOW_S = 0.2
+REPLICA_STATIC_MIN_DELAY_S = 0.1
+#: Channel kinds the replicate emulates.
+EMULATED_KINDS = ("barrier_pressure", "barrier_force", "basal_normal")
+
+
+def time_step(replica: ReplicaScene, config: DemConfig, record_dt_s: float) -> float:
+    """``time_step_fraction`` of the scene's shortest contact time, shortened to a whole number
+    of steps per record, s."""
+    info = dem.timestep_info(replica.scene)
+    dt = config.time_step_fraction * info.contact_time
+    return record_dt_s / math.ceil(record_dt_s / dt) if record_dt_s > dt else dt
+
+
+def sampling(replica: ReplicaScene, config: DemConfig) -> tuple[float, int, float]:
+    """(record interval, snapshots per record, time step), s.
+
+    The record interval is 1 / ``record_hz``; the virtual sensors take ``snapshots`` =
+    ceil(2 interval / contact time) snapshots of the contact forces per record (every contact is
+    seen at least twice, :class:`VirtualSensors`); the step is ``time_step_fraction`` of the
+    shortest contact time, shortened to a whole number of steps per snapshot.
+    """
+    info = dem.timestep_info(replica.scene)
+    record_dt = 1.0 / config.record_hz
+    snapshots = max(1, math.ceil(2.0 * record_dt / info.contact_time))
+    snapshot_dt = record_dt / snapshots
+    dt = config.time_step_fraction * info.contact_time
+    return record_dt, snapshots, snapshot_dt / math.ceil(snapshot_dt / dt - 1e-9)
+
+
+def settle(replica: ReplicaScene, config: DemConfig, *, threads: int = 1) -> tuple[np.ndarray, float]:
+    """Let the grains of a gated scene come to rest; their centres (scene order), m, and the
+    settling time, s (module docstring)."""
+    scene = replica.scene
+    rest = SETTLE_SPEED_FRACTION * math.sqrt(G_M_S2 * replica.layout.bin_m)
+    positions = scene.x.copy()
+    elapsed = [0.0]
+
+    def at_rest(state) -> bool:
+        positions[state.ids] = state.x
+        elapsed[0] = float(state.t)
+        return state.t >= SETTLE_MIN_S and math.sqrt(np.mean(np.sum(state.v**2, axis=1))) < rest
+
+    dt = time_step(replica, config, SETTLE_RECORD_S)
+    dem.simulate(scene, SETTLE_MAX_S, dt=dt, record_every=SETTLE_RECORD_S, record=(),
+                 monitor=at_rest, threads=threads)
+    return positions, elapsed[0]
+
+
+class ReplicateError(Exception):
+    """A replicate that cannot run as configured; the message names the file and field
+    (a plain exception, so it pickles back from a scale-out worker)."""
+
+
+def replicate(spec: dict[str, Any], progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+    """Simulate one run's replicate (module docstring); plain arrays and dicts out.
+
+    Parameters
+    ----------
+    spec : dict
+        See the module docstring.
+    progress : callable, optional
+        ``progress(t_s)`` with the simulated time after each record of the flow.
+
+    Returns
+    -------
+    dict
+        ``run_id``, ``wall_names``, ``arrays`` (the records of :class:`VirtualSensors`, plus ``barrier_force_x_n``:
+        the barrier's x-force averaged over each record interval; ``wall_forces_n`` (records,
+        walls, 3) every wall's, in the order of ``wall_names``; ``final_x_m`` (n, 3) and
+        ``radius_m`` (n,): the grains at the end, scene order), ``layout`` and ``geometry``
+        (dicts), ``flags``, ``config``, and the run figures ``n_particles``, ``dt_s``,
+        ``dt_limit_s``, ``contact_time_s``, ``record_dt_s``, ``snapshots``, ``simulated_s``, ``settle_s``,
+        ``wall_s``, ``n_steps``, ``max_overlap``, ``threads``, ``stopped_early``, ``stop_reason``,
+        ``mass_kg``.
+    """
+    start = time.perf_counter()
+    manifest, config = spec["manifest"], DemConfig.from_dict(spec["config"])
+    threads = int(spec.get("threads") or 1)
+    ratio = spec.get("pore_pressure_ratio")
+    gated = build_scene(manifest, config, measured_pore_pressure_ratio=ratio, gate=True)
+    settled, settle_s = settle(gated, config, threads=threads)
+    replica = build_scene(manifest, config, measured_pore_pressure_ratio=ratio,
+                          grains=(settled, gated.scene.radius.copy()))
+    scene, layout = replica.scene, replica.layout
+
+    record_dt, snapshots, dt = sampling(replica, config)
+    sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=progress)
+    duration = record_dt * math.ceil(config.duration_s / record_dt - 1e-9)
+    try:
+        result = dem.simulate(scene, duration, dt=dt, record_every=record_dt / snapshots, record=(),
+                              monitor=sensors, threads=threads)
+    except dem.BlowUpError as exc:
+        if "overlap" not in str(exc):
+            raise
+        field = "dem.youngs_modulus_pa"
+        where = spec.get("files", {}).get(field, f"{spec['run_id']}/run.toml")
+        e_star = config.youngs_modulus_pa / (2.0 * (1.0 - config.poisson_ratio**2))
+        rho = float(manifest["material"]["solid_density_kg_m3"])
+        v_limit = math.sqrt(MAX_OVERLAP ** 2.5 * 12.0 * e_star / (15.0 * math.pi * rho))
+        raise ReplicateError(
+            f"{where}: {field}: {exc}. The grains are too soft for this flow's impact speeds: a grain "
+            "hitting a wall at v overlaps it by (15 pi rho v^2 / (12 E*))^(2/5) of its radius "
+            f"(Hertz, E* = E / (2 (1 - nu^2))), the stop limit at v = {v_limit:.2g} m/s with "
+            f"E = {config.youngs_modulus_pa:.3g} Pa; raise dem.youngs_modulus_pa (x5 raises that speed "
+            "x2.2)") from None
+    arrays = sensors.arrays()
+    # wall forces: the snapshots' interval means, averaged over each record interval
+    walls = result.wall_forces
+    whole = (len(walls) - 1) // snapshots * snapshots
+    walls = np.concatenate([walls[:1], walls[1:1 + whole].reshape(-1, snapshots, *walls.shape[1:]).mean(axis=1)])
+    barrier = [result.wall_names.index(w) for w in layout.barrier_walls]
+    arrays["barrier_force_x_n"] = walls[:, barrier, 0].sum(axis=1)
+    arrays["wall_forces_n"] = walls
+    arrays["final_x_m"] = sensors.final_x
+    arrays["radius_m"] = scene.radius.copy()
+    flags = list(replica.flags)
+    if result.stopped_early:
+        flags.append("dem_stopped_early")
+    return {
+        "run_id": spec["run_id"], "arrays": arrays, "layout": asdict(layout),
+        "geometry": replica.geometry, "flags": flags, "wall_names": list(result.wall_names), "config": config.to_dict(),
+        "n_particles": int(scene.n_spheres), "mass_kg": float(scene.mass.sum()),
+        "dt_s": float(result.dt), "dt_limit_s": float(result.dt_limit),
+        "contact_time_s": float(result.contact_time), "record_dt_s": float(record_dt),
+        "snapshots": int(snapshots),
+        "simulated_s": float(result.t[-1]), "settle_s": float(settle_s),
+        "n_steps": int(result.n_steps), "max_overlap": float(result.max_overlap),
+        "threads": int(result.threads), "stopped_early": bool(result.stopped_early),
+        "stop_reason": sensors.stop.reason, "wall_s": time.perf_counter() - start,
+        "package_version": __version__,
+    }
+
+
+def replicate_task(spec: dict[str, Any]) -> dict[str, Any]:
+    """:func:`replicate` without progress: the module-level, picklable task of one run."""
+    return replicate(spec)
+
+
+# --------------------------------------------------------------------------------------------
+# the replica as a Run
+# --------------------------------------------------------------------------------------------
+
+
+def approach_bulk_density(t: np.ndarray, depth: np.ndarray, density: np.ndarray,
+                          depth_m: float, shock_arrival_s: float) -> tuple[float, float]:
+    """Mean and standard deviation of the station's bulk density over the approach flow
+    (records before the shock where the depth is at least half of ``depth_m``), kg/m^3."""
+    before = t <= shock_arrival_s if math.isfinite(shock_arrival_s) else np.ones(len(t), bool)
+    use = before & (depth >= 0.5 * depth_m) & np.isfinite(density)
+    if not use.any():
+        return math.nan, math.nan
+    return float(density[use].mean()), float(density[use].std())
+
+
+def replica_manifest(manifest: dict[str, Any], result: dict[str, Any], bulk_density: tuple[float, float]) -> dict[str, Any]:
+    """The replica's manifest (module docstring)."""
+    out = copy.deepcopy(manifest)
+    geometry = result["geometry"]
+    out["material"]["d_max_m"] = geometry["d_max_m"]
+    out["flume"]["width_m"] = geometry["width_m"]
+    if geometry["barrier_type"] == "slit":
+        out["barrier"]["n_slits"] = int(geometry["n_slits"])
+    if math.isfinite(bulk_density[0]):
+        out["material"]["bulk_density_kg_m3"] = bulk_density[0]
+        out["material"]["bulk_density_kg_m3_u"] = bulk_density[1]
+    out["sensors"] = [{**s, "gain_rel_u": 0.0} for s in manifest.get("sensors", [])
+                      if s.get("kind") in EMULATED_KINDS]
+    out["logs"] = []
+    out.pop("video", None)
+    reduce = {k: v for k, v in (manifest.get("reduce") or {}).items()
+              if k not in ("velocity_m_s", "velocity_m_s_u", "depth_m", "depth_m_u")}
+    if "lowpass_hz" in reduce and not reduce["lowpass_hz"] < 0.5 / result["record_dt_s"]:
+        del reduce["lowpass_hz"]  # above the replicate's Nyquist frequency: use the default
+    reduce.update(static_window_s=REPLICA_STATIC_WINDOW_S, static_min_delay_s=REPLICA_STATIC_MIN_DELAY_S)
+    out["reduce"] = reduce
+    out["dem"] = result["config"]
+    return out
+
+
+def replica_run(manifest: dict[str, Any], result: dict[str, Any]) -> Run:
+    """The replicate as a :class:`Run` (channels, tracks, video measurements, manifest)."""
+    record_dt = result["record_dt_s"]
+    arrays = result["arrays"]  # records every record_dt from t = 0 (whole steps: see sampling)
+    layout = result["layout"]
+    t = arrays["t_s"]
+    n_pre = int(round(PRE_TRIGGER_S / record_dt))
+    channels: dict[str, dict[str, Any]] = {}
+
+    def channel(values: np.ndarray) -> np.ndarray:
+        return np.concatenate((np.full(n_pre, values[0]), values))  # at rest before t = 0
+
+    for band, values in zip(layout["bands"], arrays["barrier_pressure_pa"], strict=True):
+        channels[band["name"]] = {
+            "values": channel(values), "kind": "barrier_pressure", "sample_rate_hz": 1.0 / record_dt,
+            "t0_s": -n_pre * record_dt,
+            "meta": {"height_m": band["height_m"], "band_m": [band["z_lo_m"], band["z_hi_m"]], "source": "dem"}}
+    for patch, values in zip(layout["basal"], arrays["basal_normal_pa"], strict=True):
+        channels[patch["name"]] = {
+            "values": channel(values), "kind": "basal_normal", "sample_rate_hz": 1.0 / record_dt,
+            "t0_s": -n_pre * record_dt,
+            "meta": {"x_m": patch["x_m"], "area_m2": patch["area_m2"], "source": "dem"}}
+
+    m = measure(t, arrays["front_x_m"], arrays["depth_station_m"], arrays["face_height_m"],
+                x_barrier=layout["barrier_x_m"], cell_m=layout["height_cell_m"])
+    # a flow that never reached the station (or the face) has no h (or v): unknown, not zero
+    for name in ("velocity_m_s", "depth_m"):
+        if not getattr(m, name) > 0:
+            setattr(m, name, math.nan)
+    density = approach_bulk_density(t, arrays["depth_station_m"], arrays["bulk_density_station_kg_m3"],
+                                    m.depth_m, m.shock_arrival_s)
+    flags = list(result["flags"])
+    if not math.isfinite(density[0]):  # too thin at the station: the release's packing, grains only
+        density = (RELEASE_SOLID_FRACTION * float(manifest["material"]["solid_density_kg_m3"]), 0.0)
+        flags.append("dem_density_assumed")
+    run = Run.from_arrays(result["run_id"], channels, manifest=replica_manifest(manifest, result, density),
+                          flags=list(dict.fromkeys(flags + m.flags)))
+    run.tracks = {name: arrays[name] for name in ("t_s", "front_x_m", "depth_station_m", "face_height_m",
+                                                  "bulk_density_station_kg_m3", "passed_fraction")}
+    run.attrs["video"] = {
+        "measurements": {k: v for k, v in asdict(m).items() if k != "flags"},
+        "source": "dem", "cell_m": layout["height_cell_m"], "x_station_m": layout["depth_station_x_m"],
+        "x_barrier_m": layout["barrier_x_m"], "flags": m.flags,
+    }
+    run.sources["dem"] = Source(name="dem", file="", sha256="", size_bytes=0, mtime_ns=0, format="dem",
+                                reader=f"dem (pipeline {result['package_version']})",
+                                header={"config": result["config"], "geometry": result["geometry"]})
+    return run
+
+
+def reduce_replicate(manifest: dict[str, Any], result: dict[str, Any]) -> tuple[Run, ReducedRun]:
+    """The replica Run and its reduction by :func:`reduce_run` (numerics only)."""
+    run = replica_run(manifest, result)
+    return run, reduce_run(run, file=f"{result['run_id']} (DEM replicate)")

@@ -1,0 +1,250 @@
+"""``/dem`` in a run's HDF5 file: the replicate, written atomically beside the experiment, and read
+back. Plain h5py, no pickles, JSON text for nested metadata (as :mod:`pipeline.store`).
+
+Layout (format ``flume-dem/1``)::
+
+    /dem                 attrs: format, dem_fingerprint, package_version, dem_utc, flags (JSON),
+                                config (JSON: the [dem] settings in effect), geometry (JSON: grain
+                                size, widths, open fraction, b/Dmax, frictions, lambda), layout
+                                (JSON: the virtual sensors), manifest_json (the replica's manifest),
+                                video (JSON: the measurements from the DEM tracks), wall_names
+                                (JSON), n_particles, mass_kg, dt_s, dt_limit_s, contact_time_s,
+                                record_dt_s, snapshots, simulated_s, settle_s, wall_s, n_steps, max_overlap,
+                                threads, stopped_early, stop_reason
+    /dem/channels/<sensor>   as /channels: values (Pa); attrs kind, unit, sample_rate_hz, dt_s,
+                             t0_s, meta (JSON), height_m or x_m
+    /dem/tracks          t_s, front_x_m, depth_station_m, face_height_m,
+                         bulk_density_station_kg_m3, passed_fraction, kinetic_energy_j,
+                         barrier_force_x_sampled_n (the virtual sensors' records)
+    /dem/barrier         t_s, force_x_n (x-force on the barrier walls, averaged over each record
+                         interval), force_per_width_n_per_m (the same over the barrier's solid
+                         width: the check of F'); attrs solid_width_m, walls (JSON)
+    /dem/walls           forces_n (records, walls, 3), every wall's force, order of /dem wall_names
+    /dem/deposit         final_x_m (n, 3), radius_m (n,): the grains at the end
+    /dem/reduced         attrs: the results row of the replicate (as /reduced), flags, options,
+                         details (JSON); datasets as /reduced (F'(t), ...)
+
+Writing replaces ``/dem`` as a whole through :func:`pipeline.store.atomic_h5` (``mode="a"``: a
+copy of the file with the new group, renamed over it), so the experiment's groups are never at
+risk and a crash leaves the previous file.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from pipeline import __version__
+from pipeline.reduce.reduction import ReducedRun
+from pipeline.replicate.sensors import TRACKS
+from pipeline.run import Channel, Run
+from pipeline.store import atomic_h5
+
+DEM_GROUP = "dem"
+DEM_FORMAT = "flume-dem/1"
+#: Scalar run figures of a replicate result stored as /dem attributes.
+FIGURES = ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "record_dt_s", "snapshots",
+           "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap", "threads",
+           "stopped_early", "stop_reason")
+_JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "manifest_json")
+_SCALAR_META = ("height_m", "x_m", "area_m2")
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=_json_default)
+
+
+def _attr(value: Any) -> Any:
+    """An attribute value: text, int, float (NaN for none), or JSON for anything else."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool | np.bool_):
+        return int(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if value is None:
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return _dumps(value)
+
+
+def _text(value: Any) -> Any:
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str) -> None:
+    """Replace ``/dem`` of a run file with a replicate (module docstring layout), atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The run file ``OUT/runs/<run_id>.h5``.
+    result : dict
+        :func:`pipeline.replicate.replica.replicate`'s result.
+    run : Run
+        The replica (:func:`pipeline.replicate.replica.replica_run`).
+    reduced : ReducedRun
+        Its reduction.
+    fingerprint : str
+        The stage's fingerprint of the inputs (:func:`pipeline.replicate.stage.dem_fingerprint`).
+    """
+    arrays = result["arrays"]
+    with atomic_h5(path, mode="a") as h5:
+        if DEM_GROUP in h5:
+            del h5[DEM_GROUP]
+        group = h5.create_group(DEM_GROUP, track_order=True)
+        group.attrs["format"] = DEM_FORMAT
+        group.attrs["dem_fingerprint"] = fingerprint
+        group.attrs["package_version"] = __version__
+        group.attrs["dem_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
+        for key in FIGURES:
+            group.attrs[key] = _attr(result[key])
+        group.attrs["flags"] = _dumps(run.flags)
+        group.attrs["config"] = _dumps(result["config"])
+        group.attrs["geometry"] = _dumps(result["geometry"])
+        group.attrs["layout"] = _dumps(result["layout"])
+        group.attrs["wall_names"] = _dumps(result["wall_names"])
+        group.attrs["manifest_json"] = _dumps(run.manifest)
+        group.attrs["video"] = _dumps(run.attrs.get("video", {}))
+
+        channels = group.create_group("channels", track_order=True)
+        for channel in run.channels.values():
+            sub = channels.create_group(channel.name)
+            sub.create_dataset("values", data=channel.values)
+            sub.attrs["kind"] = channel.kind
+            sub.attrs["unit"] = channel.unit
+            sub.attrs["sample_rate_hz"] = 1.0 / channel.dt_s
+            sub.attrs["dt_s"] = channel.dt_s
+            sub.attrs["t0_s"] = channel.t0_s
+            sub.attrs["meta"] = _dumps(channel.meta)
+            for key in _SCALAR_META:
+                if key in channel.meta:
+                    sub.attrs[key] = channel.meta[key]
+
+        tracks = group.create_group("tracks", track_order=True)
+        for name in TRACKS:
+            tracks.create_dataset(name, data=np.asarray(arrays[name], dtype=float))
+        for key, value in run.attrs.get("video", {}).get("measurements", {}).items():
+            if isinstance(value, int | float):
+                tracks.attrs[key] = value
+
+        barrier = group.create_group("barrier")
+        solid = float(result["geometry"]["barrier_solid_width_m"])
+        barrier.create_dataset("t_s", data=np.asarray(arrays["t_s"], dtype=float))
+        barrier.create_dataset("force_x_n", data=np.asarray(arrays["barrier_force_x_n"], dtype=float))
+        barrier.create_dataset("force_per_width_n_per_m", data=np.asarray(arrays["barrier_force_x_n"]) / solid)
+        barrier.attrs["solid_width_m"] = solid
+        barrier.attrs["walls"] = _dumps(result["layout"]["barrier_walls"])
+        group.create_group("walls").create_dataset("forces_n", data=np.asarray(arrays["wall_forces_n"], dtype=float))
+        deposit = group.create_group("deposit")
+        deposit.create_dataset("final_x_m", data=np.asarray(arrays["final_x_m"], dtype=float))
+        deposit.create_dataset("radius_m", data=np.asarray(arrays["radius_m"], dtype=float))
+
+        red = group.create_group("reduced", track_order=True)
+        for key, value in reduced.values.items():
+            red.attrs[key] = _attr(value)
+        red.attrs["flags"] = _dumps(reduced.flags)
+        red.attrs["options"] = _dumps(reduced.options)
+        red.attrs["details"] = _dumps(reduced.details)
+        for name, data in reduced.datasets.items():
+            red.create_dataset(name, data=data)
+
+
+@dataclass
+class DemRecord:
+    """``/dem`` of a run file, read back.
+
+    Attributes
+    ----------
+    attrs : dict
+        The /dem attributes, JSON ones parsed (``config``, ``geometry``, ``layout``, ``flags``,
+        ``video``, ``wall_names``, ``manifest_json``).
+    run : Run
+        The replica: its channels, tracks (``/dem/tracks``), manifest and ``attrs["video"]``.
+    reduced : dict
+        ``/dem/reduced`` attributes (``flags``, ``options``, ``details`` parsed).
+    arrays : dict of str to ndarray
+        ``barrier/...``, ``walls/forces_n``, ``deposit/...`` and ``reduced/<dataset>``.
+    """
+
+    attrs: dict[str, Any]
+    run: Run
+    reduced: dict[str, Any]
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def read_dem(path: Path) -> DemRecord | None:
+    """``/dem`` of a run file, or None when it has none or cannot be read."""
+    try:
+        with h5py.File(path, "r") as h5:
+            if DEM_GROUP not in h5:
+                return None
+            group = h5[DEM_GROUP]
+            attrs = {k: _text(v) for k, v in group.attrs.items()}
+            for key in _JSON_ATTRS:
+                if isinstance(attrs.get(key), str):
+                    attrs[key] = json.loads(attrs[key])
+            channels = {}
+            for name, sub in group["channels"].items():
+                channels[name] = Channel(
+                    name=name, kind=_text(sub.attrs["kind"]), unit=_text(sub.attrs["unit"]),
+                    values=sub["values"][()], dt_s=float(sub.attrs["dt_s"]), t0_s=float(sub.attrs["t0_s"]),
+                    meta=json.loads(_text(sub.attrs["meta"])))
+            tracks = {name: ds[()] for name, ds in group["tracks"].items()}
+            arrays: dict[str, np.ndarray] = {}
+            for sub_name in ("barrier", "walls", "deposit"):
+                for name, ds in group[sub_name].items():
+                    arrays[f"{sub_name}/{name}"] = ds[()]
+            reduced = {k: _text(v) for k, v in group["reduced"].attrs.items()}
+            for key in ("flags", "options", "details"):
+                if isinstance(reduced.get(key), str):
+                    reduced[key] = json.loads(reduced[key])
+            group["reduced"].visititems(
+                lambda name, obj: arrays.__setitem__(f"reduced/{name}", obj[()]) if isinstance(obj, h5py.Dataset) else None)
+    except (OSError, KeyError, ValueError):
+        return None
+    run = Run(run_id=path.stem, channels=channels, manifest=attrs.get("manifest_json", {}),
+              flags=list(attrs.get("flags", [])), attrs={"video": attrs.get("video", {})}, tracks=tracks)
+    return DemRecord(attrs=attrs, run=run, reduced=reduced, arrays=arrays)
+
+
+def dem_fingerprint_of(path: Path) -> str | None:
+    """The stored /dem fingerprint of a run file, or None."""
+    try:
+        with h5py.File(path, "r") as h5:
+            group = h5.get(DEM_GROUP)
+            return None if group is None else _text(group.attrs.get("dem_fingerprint"))
+    except OSError:
+        return None
+
+
+def read_run_header(path: Path) -> tuple[str | None, dict[str, Any], str, list[str]]:
+    """(input_fingerprint, manifest, manifest_toml, flags) of a run file, without its data.
+
+    Raises
+    ------
+    OSError, ValueError
+        The file cannot be read.
+    """
+    with h5py.File(path, "r") as h5:
+        fingerprint = _text(h5.attrs.get("input_fingerprint"))
+        manifest = json.loads(_text(h5.attrs.get("manifest_json", "{}")))
+        text = _text(h5.attrs.get("manifest_toml", ""))
+        flags = json.loads(_text(h5.attrs.get("flags", "[]")))
+    return fingerprint, manifest, text, flags
