@@ -39,7 +39,8 @@ Rules (DESIGN.md section 6; issue 4, item 2)
     (rule ``top_assumed``, flag ``profile_top_assumed`` at the peak);
   - everything is clipped at the barrier height H (nothing acts above the crest).
   - only the lowest sensor loaded (k = 1): a linear profile through p_1 vanishing at the
-    video's face height eta(t) (kept within (z_1, z_2]) when known; otherwise at the midpoint
+    video's face height eta(t) (kept within [min(2 z_1, z_2), z_2]: a face just above the
+    sensor would extrapolate to an unbounded bed pressure) when known; otherwise at the midpoint
     (z_1 + z_2)/2 (rule ``single_assumed``); a run with a single barrier sensor and no face
     height has no F'. F'_peak resting on these is flagged ``profile_single_sensor``.
 
@@ -310,6 +311,9 @@ def force_per_width(z_m: np.ndarray, pressures: np.ndarray, thresholds: np.ndarr
         else:
             eta_s = np.where(video, e, np.nan)
             rule[single] = np.where(video, RULE_SINGLE_VIDEO, RULE_UNDEFINED)
+        # a face just above the sensor would extrapolate the line to an unbounded bed pressure
+        # (p_bed = p1 eta / (eta - z1)): the line vanishes no lower than 2 z1 (p_bed <= 2 p1)
+        eta_s = np.maximum(eta_s, min(2.0 * z[0], cap))
         force[single] = _line_to_zero_integral(p1, z[0], eta_s, 0.0, H)
 
     multi = any_loaded & (k >= 1)
