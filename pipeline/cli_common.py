@@ -41,6 +41,37 @@ def non_negative(text: str) -> float:
     return value
 
 
+def whole(text: str) -> int:
+    """A whole number >= 1 (counts of workers, threads)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return value
+
+
+def add_scaleout_arguments(parser, what: str = "the DEM runs") -> None:
+    """``--workers N`` | ``--scheduler ADDR``: where DEM work runs (docs/scaleout.md)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=whole, default=None, metavar="N",
+                       help=f"run {what} on N local Dask worker processes (default: in this process)")
+    where.add_argument("--scheduler", default=None, metavar="ADDR",
+                       help=f"run {what} on a lab Dask cluster, e.g. tcp://host:8786 (docs/scaleout.md)")
+
+
+def task_runner(args):
+    """:func:`pipeline.scaleout.map_tasks` bound to ``args.workers`` / ``args.scheduler``."""
+    import functools
+
+    from pipeline.scaleout import map_tasks
+
+    if getattr(args, "workers", None) is None and getattr(args, "scheduler", None) is None:
+        return map_tasks
+    return functools.partial(map_tasks, workers=args.workers, scheduler=args.scheduler)
+
+
 def summary(stage: str, outcomes) -> int:
     """Print a stage's counts and its failed runs (stderr); the exit code they call for."""
     failed = [o for o in outcomes if o.failed]

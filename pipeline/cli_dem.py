@@ -18,7 +18,14 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from pipeline.cli_common import EXIT_RUN_FAILED, existing_dir, summary
+from pipeline.cli_common import (
+    EXIT_RUN_FAILED,
+    EXIT_USAGE,
+    add_scaleout_arguments,
+    existing_dir,
+    summary,
+    task_runner,
+)
 
 #: Plain progress lines at every this fraction of a run's simulated duration.
 PLAIN_STEP = 0.1
@@ -61,7 +68,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         "analytical models (alpha_u of eq. 5 fitted on the replicates) side by side. Runs whose "
         "inputs did not change are skipped; a run that fails is reported and the others go on. "
         "See docs/dem_replicate.md.",
-        epilog="Exit codes: 0 all good, 1 some run failed, 2 usage error.",
+        epilog="Studies: `pipeline dem sweep --froude ... --B ... --out DIR` (steady-inflow runup "
+        "sweep, eq. 5 against the DEM) and `pipeline dem convergence --out DIR` (work-precision); "
+        "see docs/dem_studies.md. Exit codes: 0 all good, 1 some run failed, 2 usage error.",
     )
     parser.add_argument("out", type=existing_dir, metavar="OUT", help="output folder of `pipeline ingest` / `reduce`")
     parser.add_argument("--runs", nargs="+", metavar="RUN_ID", help="only these runs (the tables still list all)")
@@ -69,6 +78,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="particle-count scale in (0, 1] for every run, overriding [dem] scale "
                         "(coarse-grains every diameter by S^(-1/3))")
     parser.add_argument("--force", action="store_true", help="redo runs even if their inputs are unchanged")
+    add_scaleout_arguments(parser, "the replicates")
     parser.set_defaults(handler=cmd_dem)
     return parser
 
@@ -134,7 +144,12 @@ def cmd_dem(args) -> int:
 
     try:
         outcomes = dem_campaign(args.out, only=args.runs, force=args.force, scale=args.scale,
-                                report=report, progress=sim, describe=described.append)
+                                report=report, progress=sim, describe=described.append,
+                                run_task=None if args.workers is None and args.scheduler is None
+                                else task_runner(args))
+    except (ValueError, ConnectionError) as exc:  # a bad scheduler address, an unreachable cluster
+        print(f"pipeline dem: {exc}", file=sys.stderr)
+        return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_RUN_FAILED
     finally:
         sim.close()
         lines.close()

@@ -12,13 +12,21 @@ positional OUT cannot share a parser with subcommands (``pipeline.cli.main`` han
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import sys
 import time
 from pathlib import Path
 
-from pipeline.cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, non_negative, positive
+from pipeline.cli_common import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    EXIT_USAGE,
+    add_scaleout_arguments,
+    non_negative,
+    positive,
+    task_runner,
+    whole,
+)
 
 #: The subcommands of ``pipeline dem`` this module adds.
 STUDY_COMMANDS = ("sweep", "convergence")
@@ -51,15 +59,6 @@ def _density_ratio(text: str):
         raise argparse.ArgumentTypeError(f"must be 'measured' or a number > 0, got {text!r}") from None
 
 
-def _whole(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
-    return value
-
 
 def _add_scene_options(parser: argparse.ArgumentParser) -> None:
     scene = parser.add_argument_group("scene (docs/dem_studies.md)")
@@ -79,13 +78,9 @@ def _add_scene_options(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--max-duration", type=positive, default=5.0, metavar="S",
                        help="cap of each case's simulated time, s (default 5)")
     run = parser.add_argument_group("where the cases run")
-    run.add_argument("--threads", type=_whole, default=1, metavar="N",
+    run.add_argument("--threads", type=whole, default=1, metavar="N",
                      help="numba threads per case (default 1; more only on an otherwise idle machine)")
-    where = run.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_whole, default=None, metavar="N",
-                       help="run the cases on N local worker processes (pipeline.scaleout)")
-    where.add_argument("--scheduler", default=None, metavar="ADDR",
-                       help="run the cases on a Dask cluster, e.g. tcp://host:8786 (docs/scaleout.md)")
+    add_scaleout_arguments(run, "the cases")
 
 
 def _scene_options(args) -> dict:
@@ -98,14 +93,6 @@ def _scene_options(args) -> dict:
     return dict(h0_over_dmax=args.h0_over_dmax, b_over_dmax=args.b_over_dmax, d_max_m=args.d_max,
                 material=material, seed=args.seed, max_duration_s=args.max_duration,
                 threads=args.threads)
-
-
-def _mapper(args):
-    from pipeline.scaleout import map_tasks
-
-    if args.workers is None and args.scheduler is None:
-        return map_tasks
-    return functools.partial(map_tasks, workers=args.workers, scheduler=args.scheduler)
 
 
 def _progress(stage: str, total: int):
@@ -234,7 +221,7 @@ def cmd_sweep(args) -> int:
     progress, on_done = _progress("sweep", len(specs))
     start = time.perf_counter()
     try:
-        table = run_sweep(specs, map_tasks=_mapper(args), on_done=on_done)
+        table = run_sweep(specs, map_tasks=task_runner(args), on_done=on_done)
     except (ValueError, ConnectionError) as exc:  # a bad scheduler address, an unreachable cluster
         print(f"pipeline dem sweep: {exc}", file=sys.stderr)
         return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_RUN_FAILED
@@ -274,7 +261,7 @@ def cmd_convergence(args) -> int:
     levels = len(args.dt_fractions) * len(args.scales)
     progress, on_done = _progress("convergence", levels)
     try:
-        table = run_convergence(reference, args.dt_fractions, args.scales, map_tasks=_mapper(args),
+        table = run_convergence(reference, args.dt_fractions, args.scales, map_tasks=task_runner(args),
                                 on_done=on_done)
     except (ValueError, ConnectionError) as exc:
         print(f"pipeline dem convergence: {exc}", file=sys.stderr)

@@ -16,10 +16,13 @@ from pipeline.cli_common import (  # noqa: F401
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
+    add_scaleout_arguments,
     existing_dir,
     non_negative,
     summary,
+    task_runner,
 )
+from pipeline.cli_dem import scale_type
 
 #: Exit code when another ``pipeline run`` holds the lock on OUT.
 EXIT_LOCKED = 3
@@ -57,8 +60,28 @@ def register(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true", help="redo every stage even if its inputs are unchanged")
     run.add_argument("--wait", type=non_negative, default=0.0, metavar="SECONDS",
                      help="wait up to SECONDS for another `pipeline run` on OUT to finish (default 0: exit at once with code 3)")
+    dem = run.add_argument_group("DEM replicates (docs/dem_replicate.md, docs/scaleout.md)")
+    dem.add_argument("--dem", action="store_true",
+                     help="also replicate every run in the DEM (after reduce; incremental like the other stages)")
+    dem.add_argument("--dem-scale", type=scale_type, default=None, metavar="S",
+                     help="particle-count scale in (0, 1] of every replicate, overriding [dem] scale")
+    add_scaleout_arguments(dem, "the replicates")
     run.set_defaults(handler=cmd_run)
     return run
+
+
+def dem_stage(args):
+    """The DEM replicate as a per-run stage of ``pipeline run`` (on the workers asked for)."""
+    import functools
+
+    from pipeline.cli_dem import RunProgress
+    from pipeline.replicate.stage import dem_campaign
+    from pipeline.scheduled import Stage
+
+    serial = args.workers is None and args.scheduler is None
+    return Stage("dem", functools.partial(
+        dem_campaign, scale=args.dem_scale, run_task=None if serial else task_runner(args),
+        progress=RunProgress(position=1) if serial else None))
 
 
 def cmd_run(args) -> int:
@@ -68,12 +91,19 @@ def cmd_run(args) -> int:
     def notify(text: str) -> None:
         print(f"pipeline run: {text}", file=sys.stderr, flush=True)
 
+    if not args.dem and (args.dem_scale is not None or args.workers is not None or args.scheduler is not None):
+        print("pipeline run: --dem-scale, --workers and --scheduler need --dem", file=sys.stderr)
+        return EXIT_USAGE
+    stages = [dem_stage(args)] if args.dem else []
     try:
         result = run_campaign(args.campaign, args.out, only=args.runs, force=args.force,
-                              wait_s=args.wait, notify=notify)
+                              wait_s=args.wait, notify=notify, stages=stages)
     except LockHeld as exc:
         print(f"pipeline run: {exc}; try again later or pass --wait SECONDS", file=sys.stderr)
         return EXIT_LOCKED
+    except (ValueError, ConnectionError) as exc:  # a bad scheduler address, an unreachable cluster
+        print(f"pipeline run: {exc}", file=sys.stderr)
+        return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_RUN_FAILED
     for stage in result.stages:
         if stage.name == "report":
             print(f"report: {stage.status} ({stage.note})" if stage.note else f"report: {stage.status}")

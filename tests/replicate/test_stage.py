@@ -173,3 +173,46 @@ def test_a_scale_outside_0_1_is_a_usage_error(tmp_path):
     with pytest.raises(SystemExit) as err:
         main(["dem", str(tmp_path), "--scale", "0"])
     assert err.value.code == 2
+
+
+def test_two_dask_workers_give_the_serial_replicates(campaign, first_dem, tmp_path):
+    """`pipeline dem OUT --workers 2` (a LocalCluster on loopback) stores bit-identical
+    replicates: every /dem dataset and the DEM values equal the serial run's."""
+    camp, out, before = campaign
+    copy = tmp_path / "out"
+    (copy / "runs").mkdir(parents=True)
+    for run in GOOD:
+        shutil.copy(out / "runs" / f"{run}.h5", copy / "runs" / f"{run}.h5")
+    assert main(["dem", str(copy), "--force", "--workers", "2"]) == 0
+    for run in GOOD:
+        serial, parallel = read_dem(out / "runs" / f"{run}.h5"), read_dem(copy / "runs" / f"{run}.h5")
+        assert serial.arrays.keys() == parallel.arrays.keys()
+        for name in serial.arrays:
+            assert np.array_equal(serial.arrays[name], parallel.arrays[name], equal_nan=True), name
+        for name, channel in serial.run.channels.items():
+            assert np.array_equal(channel.values, parallel.run.channels[name].values), name
+    columns = ["run_id", "velocity_m_s", "depth_m", "froude", "f_peak_n_per_m", "runup_m", "alpha2"]
+    a = pd.read_csv(out / "dem_results.csv", dtype={"run_id": str}).set_index("run_id").loc[GOOD]
+    b = pd.read_csv(copy / "dem_results.csv", dtype={"run_id": str}).set_index("run_id").loc[GOOD]
+    pd.testing.assert_frame_equal(a[columns[1:]], b[columns[1:]])
+
+
+def test_pipeline_run_with_dem_does_every_stage_then_nothing(campaign, first_dem, tmp_path, capsys):
+    """`pipeline run CAMPAIGN --out OUT --dem` adds the replicate stage; a second run skips it."""
+    camp, out, before = campaign
+    small = tmp_path / "campaign"
+    shutil.copytree(camp, small, ignore=shutil.ignore_patterns(BAD, "I25-C06-b50"))
+    target = tmp_path / "out"
+    assert main(["run", str(small), "--out", str(target), "--dem"]) == 0
+    text = capsys.readouterr().out
+    assert "dem: 1 done" in text
+    assert read_dem(target / "runs" / "I25-C06-chk.h5") is not None
+    assert (target / "comparison.csv").is_file() and (target / "report" / "index.html").is_file()
+    assert main(["run", str(small), "--out", str(target), "--dem"]) == 0
+    assert "nothing to do" in capsys.readouterr().out
+
+
+def test_workers_without_dem_is_a_usage_error(tmp_path, capsys):
+    (tmp_path / "c").mkdir()
+    assert main(["run", str(tmp_path / "c"), "--out", str(tmp_path / "o"), "--workers", "2"]) == 2
+    assert "need --dem" in capsys.readouterr().err
