@@ -12,7 +12,7 @@ release_length_m        0.5          length of the release box behind the gate, 
 release_height_m        0.2          height of the release box, z in [0, H], m
 width_m                 flume width  simulated width; smaller gives a periodic lateral slice (flag
                                      ``dem_periodic_slice``), rounded to whole slit periods for a
-                                     slit dam
+                                     slit dam (at least as many as 4 grains across need)
 scale                   1.0          particle-count scale in (0, 1]: every diameter is multiplied by
                                      scale^(-1/3), so the count falls by ``scale`` while the geometry
                                      stays (flag ``dem_coarse_grained``); the CLI's ``--scale``
@@ -231,7 +231,8 @@ def _resolve(config: DemConfig, manifest: dict[str, Any], fail, *, scale_given: 
         # a periodic slice holds whole periods (one post + one slit), else B would change
         period = post_width_m(flume_width, int(barrier["n_slits"]), float(barrier["slit_width_m"])) \
             + float(barrier["slit_width_m"])
-        periods = max(1, round(width / period))
+        # ... and at least as many as MIN_GRAINS_ACROSS grains need
+        periods = max(1, round(width / period), math.ceil(MIN_GRAINS_ACROSS * d_eff / period - 1e-9))
         width = flume_width if periods >= int(barrier["n_slits"]) + 1 else periods * period
     if width < MIN_GRAINS_ACROSS * d_eff:
         field = "dem.width_m" if width_given else "dem.scale"
