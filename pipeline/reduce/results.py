@@ -115,7 +115,7 @@ def write_reduced(path: Path, reduced: ReducedRun, fingerprint: str) -> None:
         group.attrs["reduced_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
         group.attrs["flags"] = json.dumps(reduced.flags)
         group.attrs["options"] = json.dumps(reduced.options, sort_keys=True, default=str)
-        group.attrs["details"] = json.dumps(reduced.details, sort_keys=True, default=_json_default)
+        group.attrs["details"] = json.dumps(reduced.details, sort_keys=True, default=json_default)
         group.attrs["rules"] = json.dumps(RULES, sort_keys=True)
         for name, data in reduced.datasets.items():
             ds = group.create_dataset(name, data=data)
@@ -132,7 +132,8 @@ def _unit_of(name: str) -> str:
     return "1"
 
 
-def _json_default(value: Any) -> Any:
+def json_default(value: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy values (anything else as text)."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -140,7 +141,8 @@ def _json_default(value: Any) -> Any:
     return str(value)
 
 
-def _text(value: Any) -> Any:
+def attr_text(value: Any) -> Any:
+    """An HDF5 attribute as str when h5py hands back bytes."""
     return value.decode() if isinstance(value, bytes) else value
 
 
@@ -151,7 +153,7 @@ def read_reduced(path: Path) -> dict[str, Any] | None:
         with h5py.File(path, "r") as h5:
             if REDUCED_GROUP not in h5:
                 return None
-            attrs = {key: _text(value) for key, value in h5[REDUCED_GROUP].attrs.items()}
+            attrs = {key: attr_text(value) for key, value in h5[REDUCED_GROUP].attrs.items()}
     except (OSError, KeyError):
         return None
     for key in ("flags", "options", "details", "rules"):
@@ -168,7 +170,7 @@ def reduced_fingerprint(path: Path) -> str | None:
     try:
         with h5py.File(path, "r") as h5:
             group = h5.get(REDUCED_GROUP)
-            return None if group is None else _text(group.attrs.get("reduce_fingerprint"))
+            return None if group is None else attr_text(group.attrs.get("reduce_fingerprint"))
     except OSError:
         return None
 

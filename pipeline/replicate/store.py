@@ -42,6 +42,7 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.reduce.reduction import ReducedRun
+from pipeline.reduce.results import attr_text, json_default
 from pipeline.replicate.sensors import TRACKS
 from pipeline.run import Channel, Run
 from pipeline.store import atomic_h5
@@ -56,16 +57,8 @@ _JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "
 _SCALAR_META = ("height_m", "x_m", "area_m2")
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
-
-
 def _dumps(value: Any) -> str:
-    return json.dumps(value, sort_keys=True, default=_json_default)
+    return json.dumps(value, sort_keys=True, default=json_default)
 
 
 def _attr(value: Any) -> Any:
@@ -82,10 +75,6 @@ def _attr(value: Any) -> Any:
         return float(value)
     except (TypeError, ValueError):
         return _dumps(value)
-
-
-def _text(value: Any) -> Any:
-    return value.decode() if isinstance(value, bytes) else value
 
 
 def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str) -> None:
@@ -196,22 +185,22 @@ def read_dem(path: Path) -> DemRecord | None:
             if DEM_GROUP not in h5:
                 return None
             group = h5[DEM_GROUP]
-            attrs = {k: _text(v) for k, v in group.attrs.items()}
+            attrs = {k: attr_text(v) for k, v in group.attrs.items()}
             for key in _JSON_ATTRS:
                 if isinstance(attrs.get(key), str):
                     attrs[key] = json.loads(attrs[key])
             channels = {}
             for name, sub in group["channels"].items():
                 channels[name] = Channel(
-                    name=name, kind=_text(sub.attrs["kind"]), unit=_text(sub.attrs["unit"]),
+                    name=name, kind=attr_text(sub.attrs["kind"]), unit=attr_text(sub.attrs["unit"]),
                     values=sub["values"][()], dt_s=float(sub.attrs["dt_s"]), t0_s=float(sub.attrs["t0_s"]),
-                    meta=json.loads(_text(sub.attrs["meta"])))
+                    meta=json.loads(attr_text(sub.attrs["meta"])))
             tracks = {name: ds[()] for name, ds in group["tracks"].items()}
             arrays: dict[str, np.ndarray] = {}
             for sub_name in ("barrier", "walls", "deposit"):
                 for name, ds in group[sub_name].items():
                     arrays[f"{sub_name}/{name}"] = ds[()]
-            reduced = {k: _text(v) for k, v in group["reduced"].attrs.items()}
+            reduced = {k: attr_text(v) for k, v in group["reduced"].attrs.items()}
             for key in ("flags", "options", "details"):
                 if isinstance(reduced.get(key), str):
                     reduced[key] = json.loads(reduced[key])
@@ -229,7 +218,7 @@ def dem_fingerprint_of(path: Path) -> str | None:
     try:
         with h5py.File(path, "r") as h5:
             group = h5.get(DEM_GROUP)
-            return None if group is None else _text(group.attrs.get("dem_fingerprint"))
+            return None if group is None else attr_text(group.attrs.get("dem_fingerprint"))
     except OSError:
         return None
 
@@ -243,8 +232,8 @@ def read_run_header(path: Path) -> tuple[str | None, dict[str, Any], str, list[s
         The file cannot be read.
     """
     with h5py.File(path, "r") as h5:
-        fingerprint = _text(h5.attrs.get("input_fingerprint"))
-        manifest = json.loads(_text(h5.attrs.get("manifest_json", "{}")))
-        text = _text(h5.attrs.get("manifest_toml", ""))
-        flags = json.loads(_text(h5.attrs.get("flags", "[]")))
+        fingerprint = attr_text(h5.attrs.get("input_fingerprint"))
+        manifest = json.loads(attr_text(h5.attrs.get("manifest_json", "{}")))
+        text = attr_text(h5.attrs.get("manifest_toml", ""))
+        flags = json.loads(attr_text(h5.attrs.get("flags", "[]")))
     return fingerprint, manifest, text, flags
