@@ -18,6 +18,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.report.dem_replicates import replicate_section
 from pipeline.report.dem_studies import sweep_section
 from pipeline.report.document import Document
 from pipeline.report.figures import model_parameters
@@ -75,6 +76,7 @@ def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
             summary_section(inputs, params),
             runs_section(inputs),
             numerics_section(inputs, params),
+            *([dem] if (dem := replicate_section(inputs)) is not None else []),
             *([sweep] if (sweep := sweep_section(inputs.out_dir)) is not None else []),
             provenance_section(inputs, options, built_utc),
         ],
