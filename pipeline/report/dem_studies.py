@@ -41,7 +41,7 @@ def _fit_text(fit: dict, table: pd.DataFrame) -> str:
     alpha = numbers(table, "alpha_u")
     alpha_u = fit.get("alpha_u", float(alpha[0]) if alpha.size else float("nan"))
     if alpha_u is None or not np.isfinite(alpha_u):
-        return "No fit: no case has a DEM h1/h0 (see the flags)."
+        return f"No fit: {fit.get('message') or 'no case has a DEM h1/h0 (see the flags)'}."
     ci = fit.get("alpha_u_ci") or [None, None]
     ratio = fit.get("density_ratio", "measured")
     ratio_text = "each case's measured φ1/φ0" if ratio == "measured" else f"{ratio}"

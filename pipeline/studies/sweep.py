@@ -234,7 +234,13 @@ def fit_sweep(table: pd.DataFrame, *, k: float = 1.0, density_ratio="measured",
     usable = np.isfinite(fr) & np.isfinite(b) & np.isfinite(measured) & np.isfinite(ratio)
     fit, message = None, ""
     n_par = 2 if fit_k else 1
-    if usable.sum() >= n_par:
+    # at B = 0 eq. 5 is Faug's check-dam jump, free of alpha_u: check dams alone cannot fix it
+    check_dams_only = bool(usable.any()) and not fit_k and bool(np.all(b[usable] == 0))
+    if check_dams_only:
+        alpha_u, k_used = math.nan, k
+        message = ("every case with a DEM h1/h0 has B = 0, where eq. 5 does not depend on alpha_u "
+                   "(Faug's check-dam jump): alpha_u not fitted, eq. 5 compared as it is")
+    elif usable.sum() >= n_par:
         fit = fit_alpha_u(fr[usable], b[usable], measured[usable], k=k,
                           density_ratio=ratio[usable], fit_k=fit_k)
         alpha_u, k_used = fit.alpha_u, fit.k
@@ -243,9 +249,9 @@ def fit_sweep(table: pd.DataFrame, *, k: float = 1.0, density_ratio="measured",
         alpha_u, k_used = math.nan, k
         message = f"{int(usable.sum())} case(s) with a DEM h1/h0: nothing to fit"
     model = np.full(len(table), np.nan)
-    if np.isfinite(alpha_u):
-        ok = np.isfinite(fr) & np.isfinite(b) & np.isfinite(ratio)
-        model[ok] = solve_momentum(fr[ok], b[ok], alpha_u, k_used, ratio[ok]).H
+    if np.isfinite(alpha_u) or check_dams_only:
+        ok = np.isfinite(fr) & np.isfinite(b) & np.isfinite(ratio) & (np.isfinite(alpha_u) | (b == 0))
+        model[ok] = solve_momentum(fr[ok], b[ok], 0.0 if check_dams_only else alpha_u, k_used, ratio[ok]).H
     with np.errstate(invalid="ignore", divide="ignore"):
         deviation = (model - measured) / measured
     within = np.where(~np.isfinite(measured), NO_DEM_H1,

@@ -64,3 +64,17 @@ def test_no_measured_case_gives_no_fit_and_says_so():
     marked, fit = fit_sweep(table)
     assert fit.fit is None and "nothing to fit" in fit.message
     assert set(marked["within_15_6"]) == {NO_DEM_H1}
+
+
+def test_check_dams_alone_leave_alpha_u_unfitted_but_compare_eq5():
+    """At B = 0 eq. 5 does not contain alpha_u: a sweep of check dams only gives no alpha_u (not
+    a meaningless number from a flat objective) and still compares eq. 5 with every case."""
+    table = synthetic_table(alpha_u=0.6, ratio=1.1)
+    table = table[table["B"] == 0].reset_index(drop=True)
+    assert len(table) >= 2
+    marked, fit = fit_sweep(table)
+    assert fit.fit is None and "does not depend on alpha_u" in fit.message
+    assert np.isnan(marked["alpha_u"]).all()
+    np.testing.assert_allclose(marked["deviation"], 0.0, atol=1e-9)
+    assert set(marked["within_15_6"]) == {WITHIN}
+    assert "no fit: every case" in summary_text(marked, fit)
