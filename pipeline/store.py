@@ -239,3 +239,35 @@ def read_fingerprint(path: Path) -> tuple[str | None, dict[str, Source]]:
             return fingerprint, sources
     except (OSError, KeyError, ValueError):
         return None, {}
+
+
+def attr_text(value: Any) -> Any:
+    """An HDF5 attribute as str when h5py hands back bytes."""
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def read_run_header(path: Path) -> tuple[str | None, dict[str, Any], str, list[str]]:
+    """(input_fingerprint, manifest, manifest_toml, flags) of a run file, without its data.
+
+    Raises
+    ------
+    OSError, ValueError
+        The file cannot be read.
+    """
+    with h5py.File(path, "r") as h5:
+        fingerprint = attr_text(h5.attrs.get("input_fingerprint"))
+        manifest = json.loads(attr_text(h5.attrs.get("manifest_json", "{}")))
+        text = attr_text(h5.attrs.get("manifest_toml", ""))
+        flags = json.loads(attr_text(h5.attrs.get("flags", "[]")))
+    return fingerprint, manifest, text, flags
+
+
+def stored_fingerprint(path: Path, group: str, key: str) -> str | None:
+    """The fingerprint attribute ``key`` of a stage's ``group`` in a run file (None when the
+    group is absent or the file unreadable): how the incremental stages tell they are current."""
+    try:
+        with h5py.File(path, "r") as h5:
+            found = h5.get(group)
+            return None if found is None else attr_text(found.attrs.get(key))
+    except OSError:
+        return None

@@ -35,7 +35,7 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.reduce.impact import RULE_NAMES
 from pipeline.reduce.reduction import ReducedRun
-from pipeline.store import atomic_h5
+from pipeline.store import atomic_h5, attr_text, stored_fingerprint
 
 REDUCED_GROUP = "reduced"
 REDUCED_FORMAT = "flume-reduced/1"
@@ -141,11 +141,6 @@ def json_default(value: Any) -> Any:
     return str(value)
 
 
-def attr_text(value: Any) -> Any:
-    """An HDF5 attribute as str when h5py hands back bytes."""
-    return value.decode() if isinstance(value, bytes) else value
-
-
 def read_reduced(path: Path) -> dict[str, Any] | None:
     """The ``/reduced`` attributes of a run file (JSON attributes parsed), or None when the
     file has none or cannot be read."""
@@ -167,12 +162,7 @@ def read_reduced(path: Path) -> dict[str, Any] | None:
 
 def reduced_fingerprint(path: Path) -> str | None:
     """The stored reduce fingerprint of a run file, or None."""
-    try:
-        with h5py.File(path, "r") as h5:
-            group = h5.get(REDUCED_GROUP)
-            return None if group is None else attr_text(group.attrs.get("reduce_fingerprint"))
-    except OSError:
-        return None
+    return stored_fingerprint(path, REDUCED_GROUP, "reduce_fingerprint")
 
 
 # --------------------------------------------------------------------------------------------

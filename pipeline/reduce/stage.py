@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import h5py
 import pandas as pd
 
 from pipeline import __version__
@@ -44,7 +43,7 @@ from pipeline.reduce.results import (
     write_reduced,
     write_text_if_changed,
 )
-from pipeline.store import read_run, remove_stale_temporaries
+from pipeline.store import read_run, read_run_header, remove_stale_temporaries
 
 #: Bump when the reduction's rules change, so every run is redone.
 REDUCE_VERSION = 1
@@ -68,17 +67,6 @@ def run_files(out_dir: Path) -> list[Path]:
     if not runs.is_dir():
         return []
     return sorted(p for p in runs.glob("*.h5") if not p.name.startswith("."))
-
-
-def _root_attrs(path: Path) -> tuple[str | None, dict[str, Any], list[str]]:
-    """(input_fingerprint, manifest, flags) of a run file; raises OSError if unreadable."""
-    with h5py.File(path, "r") as h5:
-        def text(key: str, default: str = "") -> str:
-            value = h5.attrs.get(key, default)
-            return value.decode() if isinstance(value, bytes) else str(value)
-        fingerprint = h5.attrs.get("input_fingerprint")
-        fingerprint = fingerprint.decode() if isinstance(fingerprint, bytes) else fingerprint
-        return fingerprint, json.loads(text("manifest_json", "{}")), json.loads(text("flags", "[]"))
 
 
 def reduce_fingerprint(input_fingerprint: str | None, manifest: dict[str, Any]) -> str:
@@ -109,7 +97,7 @@ def reduce_one(path: Path, *, force: bool = False) -> RunOutcome:
     run_id = path.stem
     shown = f"{run_id}/run.toml"
     try:
-        input_fingerprint, manifest, _ = _root_attrs(path)
+        input_fingerprint, manifest, _, _ = read_run_header(path)
     except (OSError, ValueError) as exc:
         return RunOutcome(run_id, "failed", f"{path}: cannot read the run file ({exc}); ingest the run again")
     fingerprint = reduce_fingerprint(input_fingerprint, manifest)
@@ -145,7 +133,7 @@ def collect_results(out_dir: Path, failed: set[str] = frozenset()) -> pd.DataFra
     for path in run_files(out_dir):
         extra = ["reduce_failed"] if path.stem in failed else []
         try:
-            input_fingerprint, manifest, flags = _root_attrs(path)
+            input_fingerprint, manifest, _, flags = read_run_header(path)
         except (OSError, ValueError):
             rows.append(results_row({"run_id": path.stem, "flags": ["unreadable_run_file"]}, extra))
             continue

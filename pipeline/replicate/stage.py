@@ -52,8 +52,8 @@ from pipeline.reduce.results import (
 from pipeline.reduce.stage import collect_results, run_files
 from pipeline.replicate.config import FIELDS, DemConfig, dem_config
 from pipeline.replicate.replica import ReplicateError, reduce_replicate, replicate, replicate_task
-from pipeline.replicate.store import dem_fingerprint_of, read_dem, read_run_header, write_dem
-from pipeline.store import remove_stale_temporaries
+from pipeline.replicate.store import dem_fingerprint_of, read_dem, write_dem
+from pipeline.store import read_run_header, remove_stale_temporaries
 
 #: Bump when the replicate's rules change, so every run is redone.
 DEM_VERSION = 1

@@ -42,10 +42,10 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.reduce.reduction import ReducedRun
-from pipeline.reduce.results import attr_text, json_default
+from pipeline.reduce.results import json_default
 from pipeline.replicate.sensors import TRACKS
 from pipeline.run import Channel, Run
-from pipeline.store import atomic_h5
+from pipeline.store import atomic_h5, attr_text, stored_fingerprint
 
 DEM_GROUP = "dem"
 DEM_FORMAT = "flume-dem/1"
@@ -215,25 +215,4 @@ def read_dem(path: Path) -> DemRecord | None:
 
 def dem_fingerprint_of(path: Path) -> str | None:
     """The stored /dem fingerprint of a run file, or None."""
-    try:
-        with h5py.File(path, "r") as h5:
-            group = h5.get(DEM_GROUP)
-            return None if group is None else attr_text(group.attrs.get("dem_fingerprint"))
-    except OSError:
-        return None
-
-
-def read_run_header(path: Path) -> tuple[str | None, dict[str, Any], str, list[str]]:
-    """(input_fingerprint, manifest, manifest_toml, flags) of a run file, without its data.
-
-    Raises
-    ------
-    OSError, ValueError
-        The file cannot be read.
-    """
-    with h5py.File(path, "r") as h5:
-        fingerprint = attr_text(h5.attrs.get("input_fingerprint"))
-        manifest = json.loads(attr_text(h5.attrs.get("manifest_json", "{}")))
-        text = attr_text(h5.attrs.get("manifest_toml", ""))
-        flags = json.loads(attr_text(h5.attrs.get("flags", "[]")))
-    return fingerprint, manifest, text, flags
+    return stored_fingerprint(path, DEM_GROUP, "dem_fingerprint")
