@@ -43,6 +43,10 @@ from numba import njit, prange
 #: Most slabs of the threaded force loop (fixed, so results do not depend on the threads).
 MAX_SLABS = 24
 
+#: LLVM flags of the force kernels: only fused multiply-add (exact to one rounding, the same on
+#: every thread; NaN checks and the order of the sums are kept). ~3 % of the chute's force loop.
+CONTRACT = {"contract"}
+
 PLANE, BOX, CYLINDER = 0, 1, 2
 
 
@@ -133,7 +137,7 @@ def wall_distance(walls, w, px, py, pz):
     return dist, dx / dist, dy / dist, dz / dist
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=CONTRACT)
 def _contact_force(nx, ny, nz, delta, vx, vy, vz, r_eff, m_eff, hist, k, friction, update,
                    dt, hertz, kn, kt, c_n, gamma_n, c_t, mu):
     """Force on body i of one contact: normal magnitude and tangential vector.
@@ -369,7 +373,7 @@ def _scan_range(i, lo, hi, xi, yi, zi, ri, fixed_i, x, radius, inv_mass, px, py,
                 out_j, count):
     """Store the neighbours j in ``[lo, hi)`` (cell order, j > i) of sphere i at
     ``out_j[count:]``; returns the new count."""
-    for j in range(max(lo, i + 1), hi):
+    for j in range(np.uint64(max(lo, i + 1)), np.uint64(hi)):
         if fixed_i and inv_mass[j] == 0.0:
             continue
         dx = _min_image_select(xi - x[j, 0], px)
@@ -465,31 +469,34 @@ def build_lists(x, radius, inv_mass, walls, period, skin, grid, cell_start, perm
     for i in range(n):
         counts[i + 1] += counts[i]
     nb_start = counts
-    nb_j = np.empty(nb_start[n], np.int64)
+    nb_j = np.empty(nb_start[n], np.uint32)
     nb_hist = np.zeros((nb_start[n] if friction else 0, 3))
     for i in prange(n):
         b = bound[i]
         for k in range(nb_start[i], nb_start[i + 1]):
             nb_j[k] = scratch[b + k - nb_start[i]]
-        if friction:
-            oi = perm[i]
-            for k in range(nb_start[i], nb_start[i + 1]):
-                oj = perm[nb_j[k]]
-                found = False
-                for q in range(old_nb_start[oi], old_nb_start[oi + 1]):
-                    if old_nb_j[q] == oj:
-                        nb_hist[k, 0] = old_nb_hist[q, 0]
-                        nb_hist[k, 1] = old_nb_hist[q, 1]
-                        nb_hist[k, 2] = old_nb_hist[q, 2]
-                        found = True
+    if friction:
+        # carry the history of the old pairs that have one (the contacts: ~15 % of a dense
+        # list) over: old pair (oi, oj) is new pair (a, b) of their new indices, stored under
+        # the smaller one, the history's sign flipped when the order swaps (it is j's relative
+        # to i). Each old pair maps to its own entry, so the rows can run in parallel.
+        new_of = np.empty(n, np.int64)
+        for i in range(n):
+            new_of[perm[i]] = i
+        for oi in prange(n):
+            for q in range(old_nb_start[oi], old_nb_start[oi + 1]):
+                hx, hy, hz = old_nb_hist[q, 0], old_nb_hist[q, 1], old_nb_hist[q, 2]
+                if hx == 0.0 and hy == 0.0 and hz == 0.0:
+                    continue
+                a, b, sign = new_of[oi], new_of[old_nb_j[q]], 1.0
+                if a > b:
+                    a, b, sign = b, a, -1.0
+                for k in range(np.uint64(nb_start[a]), np.uint64(nb_start[a + 1])):
+                    if nb_j[k] == b:
+                        nb_hist[k, 0] = sign * hx
+                        nb_hist[k, 1] = sign * hy
+                        nb_hist[k, 2] = sign * hz
                         break
-                if not found:  # stored the other way round: history of j relative to i
-                    for q in range(old_nb_start[oj], old_nb_start[oj + 1]):
-                        if old_nb_j[q] == oi:
-                            nb_hist[k, 0] = -old_nb_hist[q, 0]
-                            nb_hist[k, 1] = -old_nb_hist[q, 1]
-                            nb_hist[k, 2] = -old_nb_hist[q, 2]
-                            break
 
     wcounts = np.zeros(n + 1, np.int64)
     if nw > 0:
@@ -526,7 +533,7 @@ def build_lists(x, radius, inv_mass, walls, period, skin, grid, cell_start, perm
     return nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=CONTRACT)
 def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period, walls, p,
                  friction, spin, update, dt, nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist,
                  wl_force):
@@ -537,7 +544,7 @@ def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period
     px, py, pz = period[0], period[1], period[2]
     worst = 0.0
     bad = False
-    for i in range(slab_start[s], slab_start[s + 1]):
+    for i in range(np.uint64(slab_start[s]), np.uint64(slab_start[s + 1])):
         ri = radius[i]
         im_i = inv_mass[i]
         xi, yi, zi = x[i, 0], x[i, 1], x[i, 2]
@@ -548,7 +555,7 @@ def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period
             wxi, wyi, wzi = 0.0, 0.0, 0.0
         fxi, fyi, fzi = 0.0, 0.0, 0.0
         txi, tyi, tzi = 0.0, 0.0, 0.0
-        for k in range(nb_start[i], nb_start[i + 1]):
+        for k in range(np.uint64(nb_start[i]), np.uint64(nb_start[i + 1])):
             j = nb_j[k]
             dx = _min_image(xi - x[j, 0], px)
             dy = _min_image(yi - x[j, 1], py)
@@ -604,7 +611,7 @@ def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period
                 torque[j, 0] -= rj * cx
                 torque[j, 1] -= rj * cy
                 torque[j, 2] -= rj * cz
-        for k in range(wl_start[i], wl_start[i + 1]):
+        for k in range(np.uint64(wl_start[i]), np.uint64(wl_start[i + 1])):
             dist, nx, ny, nz = wall_distance(walls, wl_w[k], xi, yi, zi)
             delta = ri - dist
             if not delta > 0.0:
@@ -659,7 +666,7 @@ def _worst_of(slab_worst):
     return worst
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=CONTRACT)
 def forces_friction(x, v, omega, radius, inv_mass, f, torque, period, walls, p, spin, update,
                     dt, nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist, wl_force,
                     slab_start, ncolors):
@@ -679,7 +686,7 @@ def forces_friction(x, v, omega, radius, inv_mass, f, torque, period, walls, p, 
     return _worst_of(slab_worst)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=CONTRACT)
 def forces_frictionless(x, v, omega, radius, inv_mass, f, torque, period, walls, p, spin,
                         update, dt, nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist,
                         wl_force, slab_start, ncolors):

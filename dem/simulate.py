@@ -235,7 +235,7 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
         return new, slab_start, ncolors
 
     empty_i, empty_h = np.zeros(n + 1, np.int64), np.zeros((0, 3))
-    built = rebuild((empty_i, np.zeros(0, np.int64), empty_h, empty_i, np.zeros(0, np.int64),
+    built = rebuild((empty_i, np.zeros(0, np.uint32), empty_h, empty_i, np.zeros(0, np.int64),
                      empty_h))
     if built is None:
         raise ValueError("the scene has non-finite positions")

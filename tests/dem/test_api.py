@@ -120,7 +120,7 @@ def test_neighbour_list_matches_brute_force(periodic):
     assert ok and sorted(perm) == list(range(n))
     nb_start, nb_j, *_ = kernels.build_lists(
         x[perm], radius[perm], inv_mass[perm], np.zeros((0, 10)), period, skin, grid,
-        cell_start, perm, empty, np.zeros(0, np.int64), np.zeros((0, 3)), empty,
+        cell_start, perm, empty, np.zeros(0, np.uint32), np.zeros((0, 3)), empty,
         np.zeros(0, np.int64), np.zeros((0, 3)), False)
     rows = np.repeat(np.arange(n), np.diff(nb_start))
     assert np.all(nb_j > rows)
