@@ -197,9 +197,10 @@ def _contact_force(nx, ny, nz, delta, vx, vy, vz, r_eff, m_eff, hist, k, frictio
         s = f_max / np.sqrt(ft2)
         ftx, fty, ftz = ftx * s, fty * s, ftz * s
         if k_t > 0.0:
-            hx = -(ftx + eta_t * vtx) / k_t
-            hy = -(fty + eta_t * vty) / k_t
-            hz = -(ftz + eta_t * vtz) / k_t
+            inv_kt = 1.0 / k_t
+            hx = -(ftx + eta_t * vtx) * inv_kt
+            hy = -(fty + eta_t * vty) * inv_kt
+            hz = -(ftz + eta_t * vtz) * inv_kt
     if update:
         hist[k, 0], hist[k, 1], hist[k, 2] = hx, hy, hz
     return fn, ftx, fty, ftz
@@ -564,11 +565,10 @@ def _slab_forces(s, slab_start, x, v, omega, radius, inv_mass, f, torque, period
             r_sum = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
             if not r2 < r_sum * r_sum:
-                if friction:
-                    if nb_hist[k, 0] != 0.0 or nb_hist[k, 1] != 0.0 or nb_hist[k, 2] != 0.0:
-                        nb_hist[k, 0] = 0.0
-                        nb_hist[k, 1] = 0.0
-                        nb_hist[k, 2] = 0.0
+                if friction:  # stores without a test: cheaper than branching on the old value
+                    nb_hist[k, 0] = 0.0
+                    nb_hist[k, 1] = 0.0
+                    nb_hist[k, 2] = 0.0
                 if r2 != r2:
                     bad = True
                 continue
