@@ -62,13 +62,6 @@ def _min_image(d, length):
     return d
 
 
-@njit(cache=True, inline="always")
-def _min_image_select(d, length):
-    """:func:`_min_image` without branches (same value; for the list build's comparisons)."""
-    h = 0.5 * length
-    return d - length * ((d > h) * 1.0 - (d < -h) * 1.0)
-
-
 @njit(cache=True)
 def wall_distance(walls, w, px, py, pz):
     """Signed distance from wall ``w``'s surface to a point and the outward unit normal.
@@ -377,9 +370,9 @@ def _scan_range(i, lo, hi, xi, yi, zi, ri, fixed_i, x, radius, inv_mass, px, py,
     for j in range(np.uint64(max(lo, i + 1)), np.uint64(hi)):
         if fixed_i and inv_mass[j] == 0.0:
             continue
-        dx = _min_image_select(xi - x[j, 0], px)
-        dy = _min_image_select(yi - x[j, 1], py)
-        dz = _min_image_select(zi - x[j, 2], pz)
+        dx = _min_image(xi - x[j, 0], px)
+        dy = _min_image(yi - x[j, 1], py)
+        dz = _min_image(zi - x[j, 2], pz)
         cut = ri + radius[j] + skin
         out_j[count] = j  # in range: at most one entry per candidate (see the bound)
         count += dx * dx + dy * dy + dz * dz < cut * cut  # no branch: ~10 % are kept
