@@ -1,7 +1,8 @@
 """DEM speed and agreement against LAMMPS, side by side in one run.
 
     python tests/benchmarks/bench_dem.py --scene chute|flume|variants --cores 1|2
-        [--steps N] [--duration S] [--scale F] [--workdir DIR] [--no-lammps]
+        [--repeat N] [--perturb A] [--steps N] [--duration S] [--scale F] [--workdir DIR]
+        [--no-lammps]
 
 * chute: LAMMPS's own ``bench/in.chute`` (32,000 spheres, Hooke with tangential history,
   frozen rough base, 26 deg, periodic x y) from the shipped ``data.chute``; observable: the
@@ -15,10 +16,20 @@
   (frictionless runs ``dem.kernels.forces_frictionless``: no history, no rotation),
   with/without walls of each kind, with/without periodicity.
 
-For each code one line ``BENCH scene=<scene> code=<dem|lammps> cores=<n> ptps=<particle-steps
-per second> <observable>=<value> ...``, then the ratio dem/lammps. LAMMPS comes from PyPI
-(``pip install lammps mpich``); its ``lmp`` runs through ``mpirun -np <cores>``. The DEM runs
-with ``threads=<cores>`` after a short warm-up (numba compilation excluded from timing).
+Chute and flume run ``--repeat`` replicas (default 3), the two codes alternated so that both
+see the same load of a shared machine. Replica 0 is the scene itself; replica k shifts every
+mobile centre by up to ``--perturb`` diameters (default 1e-6, seeded by k, the same shift for
+both codes). Granular flow is chaotic, so the replicas' observables scatter: that scatter is
+the run-to-run spread the two codes are compared within.
+
+Output: a ``RUN`` line per replica and code; for each code one line ``BENCH scene=<scene>
+code=<dem|lammps> cores=<n> ptps=<particle-steps per second> <observable>=<value> ...`` with
+the best ptps of the replicas (the least disturbed run), their median, and each observable's
+mean and standard deviation (``_sd``); then ``RATIO``: best ptps over best, the median of the
+back-to-back pairs' ratios, and per observable the ratio of the means and |dem - lammps| /
+sqrt(sd_dem^2 + sd_lammps^2), "agree" when at most 2. LAMMPS comes from PyPI (``pip install
+lammps mpich``); its ``lmp`` runs through ``mpirun -np <cores>``. The DEM runs with
+``threads=<cores>`` after a short warm-up (numba compilation excluded from timing).
 """
 from __future__ import annotations
 
@@ -93,40 +104,113 @@ def thermo_rows(log: str, columns: list[str]) -> np.ndarray:
     return np.stack([table[:, header.index(c)] for c in columns], axis=1)
 
 
+# ------------------------------------------------------------------------------ replicas
+def perturbed_data(src: Path, dst: Path, replica: int, amplitude: float, mobile_types=(1,)):
+    """Copy a data file, shifting the centres of the mobile atoms by a random ``amplitude``
+    (uniform in [-a, a] per axis, seeded by ``replica``; replica 0 is the file itself).
+    Granular flow is chaotic, so such replicas give the run-to-run spread of an observable."""
+    lines = src.read_text().splitlines()
+    if replica:
+        rng = np.random.default_rng(replica)
+        start = next(k for k, line in enumerate(lines) if line.split()[:1] == ["Atoms"])
+        for k in range(start + 1, len(lines)):
+            words = lines[k].split()
+            if not words:
+                if k > start + 1:
+                    break
+                continue
+            if int(words[1]) in mobile_types:
+                for c in (4, 5, 6):
+                    words[c] = repr(float(words[c]) + amplitude * rng.uniform(-1, 1))
+                lines[k] = " ".join(words)
+    dst.write_text("\n".join(lines) + "\n")
+
+
+def summary(scene, code, cores, runs, names):
+    """One BENCH line for a code over its replicas: the best particle-steps/s (the least
+    disturbed run on a shared machine), the median, and each observable's mean and spread."""
+    ptps = [r["ptps"] for r in runs]
+    obs = {}
+    for name in names:
+        values = np.array([r[name] for r in runs])
+        obs[name] = float(values.mean())
+        obs[f"{name}_sd"] = float(values.std(ddof=1)) if len(values) > 1 else math.nan
+    bench_line(scene, code, cores, max(ptps), ptps_median=float(np.median(ptps)),
+               runs=len(runs), **obs)
+    return obs
+
+
+def report_ratio(scene, cores, dem_runs, lmp_runs, names):
+    """RATIO line: best over best, the median of the ratios of runs made back to back, and per
+    observable the ratio of means and |difference of means| / spread, the spread being
+    sqrt(sd_dem^2 + sd_lammps^2) of single runs (agree: <= 2)."""
+    a = summary(scene, "dem", cores, dem_runs, names)
+    b = summary(scene, "lammps", cores, lmp_runs, names)
+    best = max(r["ptps"] for r in dem_runs) / max(r["ptps"] for r in lmp_runs)
+    pairs = np.median([d["ptps"] / l["ptps"] for d, l in zip(dem_runs, lmp_runs)])
+    words = [f"RATIO scene={scene} cores={cores} ptps_dem/lammps={best:.3f}",
+             f"median_of_pairs={pairs:.3f}"]
+    for name in names:
+        words.append(f"{name}_dem/lammps={a[name] / b[name]:.4f}")
+        spread = math.hypot(a[f"{name}_sd"], b[f"{name}_sd"])
+        if np.isfinite(spread) and spread > 0:
+            z = abs(a[name] - b[name]) / spread
+            words.append(f"{name}_diff/spread={z:.2f} {name}_agree={'yes' if z <= 2 else 'no'}")
+    print(" ".join(words), flush=True)
+
+
+def run_line(scene, code, cores, replica, run):
+    extra = " ".join(f"{k}={v:.6g}" for k, v in run.items())
+    print(f"RUN scene={scene} code={code} cores={cores} replica={replica} {extra}", flush=True)
+
+
 # --------------------------------------------------------------------------------- chute
+def chute_dem(data: Path, steps: int, cores: int, warm: bool) -> dict:
+    theta = math.radians(26.0)
+    mat = dem.Material(density=1.0, contact="linear", stiffness=2e5, damping_rate=50.0,
+                       restitution=None, friction=0.5, tangential_damping=0.0)
+    scene = dem.Scene.from_lammps_data(data, mat, fixed_types=(2,), periodic="xy",
+                                       gravity=(math.sin(theta), 0.0, -math.cos(theta)))
+    dt = 1e-4
+    if warm:
+        dem.simulate(scene, 20 * dt, dt=dt, skin=0.1, threads=cores)  # compile / warm-up
+    t0 = time.perf_counter()
+    out = dem.simulate(scene, steps * dt, dt=dt, skin=0.1, threads=cores, record=("v",))
+    seconds = time.perf_counter() - t0
+    return {"ptps": scene.n_spheres * steps / seconds, "seconds": seconds,
+            "ke": 0.5 * float(np.sum(out.mass * np.sum(out.v[-1] ** 2, axis=1))),
+            "rebuilds": out.rebuilds}
+
+
+def chute_lammps(work: Path, share: Path, steps: int, cores: int) -> dict:
+    script = (share / "in.chute").read_text()
+    script = re.sub(r"thermo\s+\d+", f"thermo          {steps}", script)
+    script = re.sub(r"run\s+\d+", f"run             {steps}", script)
+    log = run_lammps(work, script, cores)
+    seconds, steps_l, atoms = loop_time(log)
+    return {"ptps": atoms * steps_l / seconds, "seconds": seconds,
+            "ke": float(thermo_rows(log, ["KinEng"])[-1, 0])}
+
+
 def chute(args):
     share = lammps_share()
     if share is None:
         sys.exit("chute needs LAMMPS's bench/data.chute (pip install lammps mpich)")
-    theta = math.radians(26.0)
-    mat = dem.Material(density=1.0, contact="linear", stiffness=2e5, damping_rate=50.0,
-                       restitution=None, friction=0.5, tangential_damping=0.0)
-    scene = dem.Scene.from_lammps_data(share / "data.chute", mat, fixed_types=(2,),
-                                       periodic="xy",
-                                       gravity=(math.sin(theta), 0.0, -math.cos(theta)))
-    steps, dt = args.steps, 1e-4
-    dem.simulate(scene, 20 * dt, dt=dt, skin=0.1, threads=args.cores)  # compile / warm-up
-    t0 = time.perf_counter()
-    out = dem.simulate(scene, steps * dt, dt=dt, skin=0.1, threads=args.cores)
-    seconds = time.perf_counter() - t0
-    ke_dem = 0.5 * float(np.sum(out.mass * np.sum(out.v[-1] ** 2, axis=1)))
-    ptps_dem = scene.n_spheres * steps / seconds
-    bench_line("chute", "dem", args.cores, ptps_dem, ke=ke_dem, rebuilds=out.rebuilds,
-               seconds=seconds)
-    if args.no_lammps:
-        return
     work = Path(tempfile.mkdtemp(dir=args.workdir))
-    shutil.copy(share / "data.chute", work / "data.chute")
-    script = (share / "in.chute").read_text()
-    script = re.sub(r"thermo\s+\d+", f"thermo          {steps}", script)
-    script = re.sub(r"run\s+\d+", f"run             {steps}", script)
-    log = run_lammps(work, script, args.cores)
-    seconds_l, steps_l, atoms = loop_time(log)
-    ke_l = float(thermo_rows(log, ["KinEng"])[-1, 0])
-    ptps_l = atoms * steps_l / seconds_l
-    bench_line("chute", "lammps", args.cores, ptps_l, ke=ke_l, seconds=seconds_l)
-    print(f"RATIO scene=chute cores={args.cores} ptps_dem/lammps={ptps_dem / ptps_l:.3f} "
-          f"ke_dem/lammps={ke_dem / ke_l:.4f}")
+    dem_runs, lmp_runs = [], []
+    for replica in range(args.repeat):  # alternated, so both codes see the same load
+        perturbed_data(share / "data.chute", work / "data.chute", replica, args.perturb)
+        run = chute_dem(work / "data.chute", args.steps, args.cores, warm=replica == 0)
+        run_line("chute", "dem", args.cores, replica, run)
+        dem_runs.append(run)
+        if not args.no_lammps:
+            run = chute_lammps(work, share, args.steps, args.cores)
+            run_line("chute", "lammps", args.cores, replica, run)
+            lmp_runs.append(run)
+    if args.no_lammps:
+        summary("chute", "dem", args.cores, dem_runs, ["ke"])
+    else:
+        report_ratio("chute", args.cores, dem_runs, lmp_runs, ["ke"])
 
 
 # --------------------------------------------------------------------------------- flume
@@ -161,29 +245,24 @@ def flume_observables(t, near_fraction, dam_fx):
     return arrival, float(np.mean(dam_fx[late])) if late.any() else math.nan
 
 
-def flume(args):
+def flume_dem(scene, duration, cores, warm) -> dict:
     p = FLUME
-    n = int(p["n"] * args.scale)
-    duration = args.duration or p["duration"]
-    scene = flume_scene(n)
     dt, every = p["dt"], 1e-3
-    dem.simulate(scene, 20 * dt, dt=dt, threads=args.cores)  # compile / warm-up
+    if warm:
+        dem.simulate(scene, 20 * dt, dt=dt, threads=cores)  # compile / warm-up
     t0 = time.perf_counter()
-    out = dem.simulate(scene, duration, dt=dt, record_every=every, threads=args.cores,
-                       record=("x",))
+    out = dem.simulate(scene, duration, dt=dt, record_every=every, threads=cores, record=("x",))
     seconds = time.perf_counter() - t0
-    steps = out.n_steps
     near = np.mean(out.x[:, :, 0] >= p["dam_x"] - 0.05, axis=1)
     arrival, force = flume_observables(out.t, near, out.wall_force("dam")[:, 0])
-    ptps_dem = scene.n_spheres * steps / seconds
-    bench_line("flume", "dem", args.cores, ptps_dem, arrival_s=arrival, dam_force_N=force,
-               n=scene.n_spheres, steps=steps, seconds=seconds)
-    if args.no_lammps:
-        return
-    if shutil.which("lmp") is None:
-        print("LAMMPS not installed: no comparison (pip install lammps mpich)")
-        return
-    work = Path(tempfile.mkdtemp(dir=args.workdir))
+    return {"ptps": scene.n_spheres * out.n_steps / seconds, "seconds": seconds,
+            "arrival_s": arrival, "dam_force_N": force, "n": scene.n_spheres,
+            "steps": out.n_steps}
+
+
+def flume_lammps(work: Path, scene, steps, cores) -> dict:
+    p = FLUME
+    dt, every = p["dt"], 1e-3
     box = np.array([[-0.05, p["end_x"] + 0.05], [-0.05, p["width"] + 0.05],
                     [-0.05, float(scene.x[:, 2].max()) + 2.0]])
     scene.to_lammps_data(work / "data.flume", box=box)
@@ -217,19 +296,43 @@ thermo {sample}
 thermo_modify lost ignore
 run {steps}
 """
-    log = run_lammps(work, script, args.cores)
-    seconds_l, steps_l, atoms = loop_time(log)
+    log = run_lammps(work, script, cores)
+    seconds, steps_l, atoms = loop_time(log)
     rows = thermo_rows(log, ["Time", "c_damfx", "v_nnear"])
     # checked on one sphere pushed by gravity onto the block (LAMMPS 22 Jul 2025): 'side out'
     # keeps spheres outside the block (it rests on the face), and column 2 of the 'contacts'
     # array is the x-force on the sphere (-m g there); the force on the dam is minus it
-    arrival_l, force_l = flume_observables(rows[:, 0], rows[:, 2], -rows[:, 1])
-    ptps_l = atoms * steps_l / seconds_l
-    bench_line("flume", "lammps", args.cores, ptps_l, arrival_s=arrival_l, dam_force_N=force_l,
-               n=atoms, steps=steps_l, seconds=seconds_l)
-    print(f"RATIO scene=flume cores={args.cores} ptps_dem/lammps={ptps_dem / ptps_l:.3f} "
-          f"arrival_dem-lammps={arrival - arrival_l:.4g}s "
-          f"dam_force_dem/lammps={force / force_l:.4f}")
+    arrival, force = flume_observables(rows[:, 0], rows[:, 2], -rows[:, 1])
+    return {"ptps": atoms * steps_l / seconds, "seconds": seconds, "arrival_s": arrival,
+            "dam_force_N": force, "n": atoms, "steps": steps_l}
+
+
+def flume(args):
+    n = int(FLUME["n"] * args.scale)
+    duration = args.duration or FLUME["duration"]
+    base = flume_scene(n)
+    lammps = not args.no_lammps and shutil.which("lmp") is not None
+    if not args.no_lammps and not lammps:
+        print("LAMMPS not installed: no comparison (pip install lammps mpich)")
+    work = Path(tempfile.mkdtemp(dir=args.workdir))
+    dem_runs, lmp_runs = [], []
+    for replica in range(args.repeat):  # alternated, so both codes see the same load
+        scene = flume_scene(n)
+        if replica:  # the same shift of the release packing for both codes
+            rng = np.random.default_rng(replica)
+            scene.x[:] = base.x + args.perturb * FLUME["d"] * rng.uniform(-1, 1, base.x.shape)
+        run = flume_dem(scene, duration, args.cores, warm=replica == 0)
+        run_line("flume", "dem", args.cores, replica, run)
+        dem_runs.append(run)
+        if lammps:
+            run = flume_lammps(work, scene, dem_runs[-1]["steps"], args.cores)
+            run_line("flume", "lammps", args.cores, replica, run)
+            lmp_runs.append(run)
+    names = ["arrival_s", "dam_force_N"]
+    if lammps:
+        report_ratio("flume", args.cores, dem_runs, lmp_runs, names)
+    else:
+        summary("flume", "dem", args.cores, dem_runs, names)
 
 
 # ------------------------------------------------------------------------------ variants
@@ -276,6 +379,11 @@ def main(argv=None):
     parser.add_argument("--scale", type=float, default=1.0, help="flume: sphere-count factor")
     parser.add_argument("--workdir", default=None)
     parser.add_argument("--no-lammps", action="store_true")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="chute / flume: replicas per code, alternated; replica 0 is the "
+                             "scene itself, the others shift the mobile centres by --perturb")
+    parser.add_argument("--perturb", type=float, default=1e-6,
+                        help="replica shift, in grain diameters (default 1e-6)")
     args = parser.parse_args(argv)
     {"chute": chute, "flume": flume, "variants": variants}[args.scene](args)
 
