@@ -34,6 +34,11 @@ columns (balanced by sphere count). A pair (i, j > i) then has j in i's slab or 
 (``slab % ncolors``, 2 colours, 3 when periodic along the slab axis) write disjoint spheres
 and run in parallel, colour after colour. The slab partition does not depend on the thread
 count, so the result is bit-identical for any number of threads.
+
+The lists are rebuilt on the displacement rule of :func:`_rebuild_due`, which waits for the
+smaller of two bounds on how far two spheres may have closed in. The hot loops index with
+unsigned integers (``np.uint64`` ranges, ``uint32`` neighbour indices): numba adds
+negative-index wraparound code to every signed index, ~11 % of the force loop on the chute.
 """
 from __future__ import annotations
 
@@ -697,43 +702,44 @@ def forces_frictionless(x, v, omega, radius, inv_mass, f, torque, period, walls,
     return _worst_of(slab_worst)
 
 
-@njit(cache=True, parallel=True)
-def kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia, gravity, period, origin,
-               spin, x_ref, skin):
-    """First half of a velocity-Verlet step (Verlet 1967; Allen & Tildesley 1987, sec. 3.2.1;
-    as LAMMPS fix nve/sphere): half kick, drift, periodic wrap; then ``f`` and ``torque`` are
-    zeroed for the next force evaluation.
+#: Blocks of the drift loop; each keeps the extremes of its spheres' displacements since the
+#: last list build (a fixed count: the rebuild decision does not depend on the threads).
+BLOCKS = 64
 
-    Returns True when a sphere has moved more than half the skin since the last list build
-    (or a position is not finite), i.e. the lists must be rebuilt before the forces.
-    """
-    n = x.shape[0]
-    half = 0.5 * dt
-    trigger = (0.5 * skin) ** 2
-    moved = 0
-    for i in prange(n):
-        im = inv_mass[i]
-        if im > 0.0:
-            for d in range(3):
-                v[i, d] += half * (f[i, d] * im + gravity[d])
-            if spin:
-                for d in range(3):
-                    omega[i, d] += half * torque[i, d] * inv_inertia[i]
-        for d in range(3):  # fixed spheres drift too, at their constant velocity
-            x[i, d] += dt * v[i, d]
-            if period[d] > 0.0:
-                if x[i, d] >= origin[d] + period[d]:
-                    x[i, d] -= period[d]
-                elif x[i, d] < origin[d]:
-                    x[i, d] += period[d]
-            f[i, d] = 0.0
-            torque[i, d] = 0.0
-        dx = _min_image(x[i, 0] - x_ref[i, 0], period[0])
-        dy = _min_image(x[i, 1] - x_ref[i, 1], period[1])
-        dz = _min_image(x[i, 2] - x_ref[i, 2], period[2])
-        if not dx * dx + dy * dy + dz * dz <= trigger:
-            moved += 1
-    return moved > 0
+
+@njit(cache=True, inline="always")
+def _rebuild_due(ext, skin, walls):
+    """Whether the lists must be rebuilt before the next force evaluation, from the blocks'
+    rows of ``ext``: [min u_x, u_y, u_z, max u_x, u_y, u_z, largest |u|^2 of a mobile sphere,
+    1 if not finite, largest |u|^2 of any sphere], u the displacement since the last build.
+
+    A pair not in the list was more than the skin apart at the build, so it can touch only once
+    its relative displacement |u_i - u_j| exceeds the skin. Two bounds on it hold for every
+    pair: 2 max |u| (the usual rule: rebuild when a sphere has moved half the skin; LAMMPS
+    ``neigh_modify check yes``) and the spread of the displacements, sqrt(sum_d (max_d u -
+    min_d u)^2) over all spheres, fixed ones included. The rebuild waits for the smaller one:
+    the spread is about half of 2 max |u| when the displacements range from 0 to their largest,
+    as in a flow over a fixed bed (the chute benchmark rebuilds 44 % less often), and 0 under a
+    uniform translation. Walls do not move, so with walls a mobile sphere's own displacement
+    must also stay below the skin. A non-finite displacement asks for a rebuild (which reports
+    it)."""
+    spread2 = 0.0
+    for d in range(3):
+        lo, hi = np.inf, -np.inf
+        for b in range(ext.shape[0]):
+            lo = min(lo, ext[b, d])
+            hi = max(hi, ext[b, 3 + d])
+        if hi >= lo:
+            spread2 += (hi - lo) * (hi - lo)
+    mobile2, any2, bad = 0.0, 0.0, False
+    for b in range(ext.shape[0]):
+        mobile2 = max(mobile2, ext[b, 6])
+        any2 = max(any2, ext[b, 8])
+        bad = bad or ext[b, 7] != 0.0
+    due = not min(spread2, 4.0 * any2) <= skin * skin
+    if walls and not mobile2 <= skin * skin:
+        due = True
+    return due or bad
 
 
 @njit(cache=True, parallel=True)
@@ -759,46 +765,74 @@ def kick(dt, v, omega, f, torque, inv_mass, inv_inertia, gravity, spin, wl_w, wl
 
 
 @njit(cache=True, parallel=True)
-def kick_kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia, gravity, period, origin,
-                    spin, x_ref, skin, wl_w, wl_force, wall_acc):
-    """:func:`kick` of one step then :func:`kick_drift` of the next in one pass over the
-    spheres (one parallel region fewer a step; the same operations in the same order, so the
-    result is bit-identical to the two calls). Returns the rebuild flag of
-    :func:`kick_drift`."""
+def kick_drift(dt, kicks, x, v, omega, f, torque, inv_mass, inv_inertia, gravity, period,
+               origin, spin, x_ref, skin, walls, wl_w, wl_force, wall_acc):
+    """Half kick(s) and drift of velocity Verlet (Verlet 1967; Allen & Tildesley 1987, sec.
+    3.2.1; as LAMMPS fix nve/sphere), with the periodic wrap; ``f`` and ``torque`` are then
+    zeroed for the next force evaluation.
+
+    ``kicks`` 1: the first half of a step. ``kicks`` 2: the second half kick of one step and the
+    first of the next in one pass over the spheres (one parallel region fewer a step; the same
+    operations in the same order as :func:`kick` then ``kicks`` 1, so bit-identical), the
+    step's wall forces ``wl_force`` of the entries ``wl_w`` added to ``wall_acc`` (pass empty
+    arrays with ``kicks`` 1).
+
+    Returns True when the lists must be rebuilt before the forces (:func:`_rebuild_due`;
+    ``walls``: the scene has walls).
+    """
     n = x.shape[0]
     half = 0.5 * dt
-    trigger = (0.5 * skin) ** 2
-    moved = 0
-    for i in prange(n):
-        im = inv_mass[i]
-        if im > 0.0:
-            for d in range(3):
-                v[i, d] += half * (f[i, d] * im + gravity[d])
-                v[i, d] += half * (f[i, d] * im + gravity[d])
-            if spin:
+    two = kicks == 2
+    ext = np.empty((BLOCKS, 9))
+    for b in prange(BLOCKS):
+        # extremes of the block's displacements, in registers
+        lo0, lo1, lo2, hi0, hi1, hi2 = np.inf, np.inf, np.inf, -np.inf, -np.inf, -np.inf
+        largest2, bad, any2 = 0.0, 0.0, 0.0
+        for i in range(np.uint64(b * n // BLOCKS), np.uint64((b + 1) * n // BLOCKS)):
+            im = inv_mass[i]
+            if im > 0.0:
                 for d in range(3):
-                    omega[i, d] += half * torque[i, d] * inv_inertia[i]
-                    omega[i, d] += half * torque[i, d] * inv_inertia[i]
-        for d in range(3):  # fixed spheres drift too, at their constant velocity
-            x[i, d] += dt * v[i, d]
-            if period[d] > 0.0:
-                if x[i, d] >= origin[d] + period[d]:
-                    x[i, d] -= period[d]
-                elif x[i, d] < origin[d]:
-                    x[i, d] += period[d]
-            f[i, d] = 0.0
-            torque[i, d] = 0.0
-        dx = _min_image(x[i, 0] - x_ref[i, 0], period[0])
-        dy = _min_image(x[i, 1] - x_ref[i, 1], period[1])
-        dz = _min_image(x[i, 2] - x_ref[i, 2], period[2])
-        if not dx * dx + dy * dy + dz * dz <= trigger:
-            moved += 1
+                    v[i, d] += half * (f[i, d] * im + gravity[d])
+                    if two:
+                        v[i, d] += half * (f[i, d] * im + gravity[d])
+                if spin:
+                    for d in range(3):
+                        omega[i, d] += half * torque[i, d] * inv_inertia[i]
+                        if two:
+                            omega[i, d] += half * torque[i, d] * inv_inertia[i]
+            for d in range(3):  # fixed spheres drift too, at their constant velocity
+                x[i, d] += dt * v[i, d]
+                if period[d] > 0.0:
+                    if x[i, d] >= origin[d] + period[d]:
+                        x[i, d] -= period[d]
+                    elif x[i, d] < origin[d]:
+                        x[i, d] += period[d]
+                f[i, d] = 0.0
+                torque[i, d] = 0.0
+            dx = _min_image(x[i, 0] - x_ref[i, 0], period[0])
+            dy = _min_image(x[i, 1] - x_ref[i, 1], period[1])
+            dz = _min_image(x[i, 2] - x_ref[i, 2], period[2])
+            lo0 = dx if dx < lo0 else lo0
+            lo1 = dy if dy < lo1 else lo1
+            lo2 = dz if dz < lo2 else lo2
+            hi0 = dx if dx > hi0 else hi0
+            hi1 = dy if dy > hi1 else hi1
+            hi2 = dz if dz > hi2 else hi2
+            d2 = dx * dx + dy * dy + dz * dz
+            any2 = d2 if d2 > any2 else any2
+            if im > 0.0 and d2 > largest2:
+                largest2 = d2
+            if d2 != d2:
+                bad = 1.0
+        ext[b, 0], ext[b, 1], ext[b, 2], ext[b, 3] = lo0, lo1, lo2, hi0
+        ext[b, 4], ext[b, 5], ext[b, 6], ext[b, 7] = hi1, hi2, largest2, bad
+        ext[b, 8] = any2
     for k in range(wl_w.shape[0]):
         w = wl_w[k]
         wall_acc[w, 0] += wl_force[k, 0]
         wall_acc[w, 1] += wl_force[k, 1]
         wall_acc[w, 2] += wl_force[k, 2]
-    return moved > 0
+    return _rebuild_due(ext, skin, walls)
 
 
 def set_threads(threads: int | None) -> int:

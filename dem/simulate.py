@@ -136,8 +136,11 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     record_every : float, s, optional
         Record interval (rounded to whole steps); default: the start and the end only.
     skin : float, m, optional
-        Neighbour-list skin (default 0.2 of the largest radius); lists are rebuilt when a
-        sphere has moved half of it.
+        Neighbour-list skin (default 0.2 of the largest radius); lists are rebuilt when two
+        spheres may have closed in by it since the last build: twice the largest displacement
+        and the spread of the displacements (sqrt of the sum over axes of (max - min)^2) both
+        exceed it, or, with walls, a sphere has moved by it
+        (:func:`dem.kernels._rebuild_due`).
     threads : int, optional
         Threads; default 1. The force loop runs colour-ordered slabs of spheres (see
         :mod:`dem.kernels`) whose partition does not depend on the thread count, so results
@@ -205,6 +208,8 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     gravity = scene.gravity.copy()
     period, origin = scene.period.copy(), scene.origin.copy()
     walls = np.array([w.row(mat.friction) for w in scene.walls]).reshape(len(scene.walls), 10)
+    has_walls = len(scene.walls) > 0
+    no_entries, no_forces = np.zeros(0, np.int64), np.zeros((0, 3))  # kick_drift's 1-kick call
     p = mat.kernel_parameters()
     skin = 0.2 * float(radius.max()) if skin is None else float(skin)
     for d in range(3):
@@ -309,8 +314,9 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     moved = None  # rebuild flag of a fused kick + kick-drift, None after a record
     for step in range(1, n_steps + 1):
         if moved is None:
-            moved = kernels.kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia,
-                                       gravity, period, origin, spin, x_ref, skin)
+            moved = kernels.kick_drift(dt, 1, x, v, omega, f, torque, inv_mass, inv_inertia,
+                                       gravity, period, origin, spin, x_ref, skin, has_walls,
+                                       no_entries, no_forces, wall_acc)
         if inflow:  # inflow spheres past the inlet are set free (a list build pairs them)
             free = np.flatnonzero(x[:, 0] >= release_x)
             if free.size:
@@ -339,9 +345,9 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
                          lists[4], wl_force, wall_acc)
             moved = None
         else:  # this step's second half kick and the next step's first half in one pass
-            moved = kernels.kick_kick_drift(dt, x, v, omega, f, torque, inv_mass, inv_inertia,
-                                            gravity, period, origin, spin, x_ref, skin,
-                                            lists[4], wl_force, wall_acc)
+            moved = kernels.kick_drift(dt, 2, x, v, omega, f, torque, inv_mass, inv_inertia,
+                                       gravity, period, origin, spin, x_ref, skin, has_walls,
+                                       lists[4], wl_force, wall_acc)
         since_record += 1
         if since_record == every or step == n_steps:
             if not (np.isfinite(v).all() and np.isfinite(x).all()):
