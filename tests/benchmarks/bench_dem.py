@@ -214,6 +214,16 @@ def chute(args):
 
 
 # --------------------------------------------------------------------------------- flume
+def release_packing(lo, hi, d, seed):
+    """Spheres of diameter ``d`` on a cubic lattice of spacing 1.05 d, each centre shifted at
+    random within its 0.025 d free gap (seeded): no overlap, and no perfect lattice, whose
+    collapse would be symmetric (columns of spheres exactly above one another)."""
+    x, _ = dem.lattice_packing(lo, hi, 1.05 * d)
+    gap = 0.025 * d
+    x = x + gap * np.random.default_rng(seed).uniform(-1, 1, x.shape) / math.sqrt(3)
+    return x, np.full(len(x), d / 2)
+
+
 def flume_scene(n_target):
     p = FLUME
     theta = math.radians(p["angle"])
@@ -223,9 +233,7 @@ def flume_scene(n_target):
     d = p["d"]
     per_layer = int(p["release_length"] / (1.05 * d)) * int(p["width"] / (1.05 * d))
     height = 1.05 * d * math.ceil(n_target / per_layer)
-    x, r = dem.lattice_packing((0, 0, 0), (p["release_length"], p["width"], height), 1.05 * d,
-                               spread=0.0, jitter=0.5, seed=1)
-    r = np.minimum(r, d / 2)
+    x, r = release_packing((0, 0, 0), (p["release_length"], p["width"], height), d, seed=1)
     scene.add_spheres(x=x[:n_target], radius=r[:n_target])
     scene.add_plane((0, 0, 0), (0, 0, 1), name="bed")
     scene.add_plane((0, 0, 0), (1, 0, 0), name="back")
@@ -349,8 +357,8 @@ def variants(args):
         mat = dem.Material(density=base["rho"], youngs_modulus=base["E"], poisson_ratio=0.3,
                            restitution=0.5, friction=friction)
         scene = dem.Scene(mat, gravity=(9.81 * math.sin(theta), 0, -9.81 * math.cos(theta)))
-        x, r = dem.lattice_packing((0, 0, 0), (0.4, 0.2, 0.3), 1.05 * base["d"], jitter=0.5)
-        scene.add_spheres(x=x[:base["n"]], radius=np.minimum(r[:base["n"]], 0.005))
+        x, r = release_packing((0, 0, 0), (0.4, 0.2, 0.3), base["d"], seed=0)
+        scene.add_spheres(x=x[:base["n"]], radius=r[:base["n"]])
         scene.add_plane((0, 0, 0), (0, 0, 1))
         scene.add_plane((0, 0, 0), (1, 0, 0))
         if walls != "no_sides":
