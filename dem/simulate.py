@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .errors import BlowUpError, TimeStepError
@@ -158,6 +159,10 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     -------
     SimulationResult
 
+    BLAS is held to one thread during the run, monitors included (threadpoolctl): OpenBLAS's
+    threads spin after each call and took the cores from the kernels' threads (a flume scene
+    recorded every 100 steps ran 2.7x slower on 2 threads than on 1).
+
     Raises
     ------
     TimeStepError
@@ -166,6 +171,14 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
         Overlap above ``max_overlap``, non-finite state, or kinetic energy above what the
         initial state and gravity can supply. ``error.result`` holds the records so far.
     """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate(scene, duration, dt, record_every, skin, threads, check_dt,
+                         max_overlap, record, monitor)
+
+
+def _simulate(scene, duration, dt, record_every, skin, threads, check_dt, max_overlap, record,
+              monitor):
+    """The run of :func:`simulate` (same arguments)."""
     if scene.n_spheres == 0:
         raise ValueError("the scene has no spheres")
     if not duration > 0:

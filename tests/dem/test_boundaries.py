@@ -107,3 +107,25 @@ def test_monitor_sees_the_state_and_the_wall_contacts_and_can_stop():
     weight = float(scene.mass[0]) * G
     assert list(wall) == [0] and list(sphere) == [0]
     assert force[0, 2] == pytest.approx(-weight, rel=1e-3)  # force on the bed, pointing down
+
+
+def test_blas_is_held_to_one_thread_during_a_run_and_released_after():
+    """OpenBLAS's spinning threads take the cores from the kernels' (a recorded flume ran 2.7x
+    slower on 2 threads): the run holds BLAS to one thread, monitors included."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    blas = [p for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]
+    if not blas:
+        pytest.skip("numpy is linked to no BLAS that threadpoolctl can see")
+    before = {p["filepath"]: p["num_threads"] for p in blas}
+    scene = dem.Scene(_material(0.3), gravity=(0, 0, -G))
+    scene.add_spheres(x=[[0.0, 0.0, 0.01]], radius=0.005)
+    during = []
+
+    def monitor(state):
+        during.extend(p["num_threads"] for p in threadpoolctl.threadpool_info()
+                      if p["user_api"] == "blas")
+
+    dem.simulate(scene, 0.01, record_every=0.005, monitor=monitor, threads=2)
+    assert during and set(during) == {1}
+    after = {p["filepath"]: p["num_threads"] for p in threadpoolctl.threadpool_info()}
+    assert {path: after[path] for path in before} == before
