@@ -101,7 +101,7 @@ def test_barrier_bands_of_a_pile_at_rest_carry_its_weight_down_the_slope():
                  dem={**FRICTIONLESS, "restitution": 0.2, "width_m": 0.04, "release_length_m": 0.2,
                       "release_height_m": 0.03, "depth_station_x_m": -0.05})
     replica = build_scene(m, dem_config(m))
-    out, last = _settle_and_capture(replica.scene, 0.8)
+    out, last = _settle_and_capture(replica.scene, 1.2)  # the pool sloshes for ~0.9 s
     assert last["speed"] < 0.02
     lay = replica.layout
     index = np.array([last["names"].index(w) for w in lay.barrier_walls])
