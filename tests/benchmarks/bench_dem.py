@@ -147,7 +147,8 @@ def report_ratio(scene, cores, dem_runs, lmp_runs, names):
     a = summary(scene, "dem", cores, dem_runs, names)
     b = summary(scene, "lammps", cores, lmp_runs, names)
     best = max(r["ptps"] for r in dem_runs) / max(r["ptps"] for r in lmp_runs)
-    pairs = np.median([d["ptps"] / l["ptps"] for d, l in zip(dem_runs, lmp_runs)])
+    pairs = np.median([one["ptps"] / other["ptps"]
+                       for one, other in zip(dem_runs, lmp_runs, strict=True)])
     words = [f"RATIO scene={scene} cores={cores} ptps_dem/lammps={best:.3f}",
              f"median_of_pairs={pairs:.3f}"]
     for name in names:
