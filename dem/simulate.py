@@ -160,7 +160,7 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     SimulationResult
 
     BLAS is held to one thread during the run, monitors included (threadpoolctl): OpenBLAS's
-    threads spin after each call and took the cores from the kernels' threads (a flume scene
+X
     recorded every 100 steps ran 2.7x slower on 2 threads than on 1).
 
     Raises
