@@ -160,8 +160,8 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
     SimulationResult
 
     BLAS is held to one thread during the run, monitors included (threadpoolctl): OpenBLAS's
-X
-    recorded every 100 steps ran 2.7x slower on 2 threads than on 1).
+    threads spin after each call and took the cores from the kernels' threads (a flume scene
+    recorded every 100 steps ran 2.2x slower on 2 threads than on 1, 2.7x slower than now).
 
     Raises
     ------

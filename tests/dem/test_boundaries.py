@@ -110,8 +110,8 @@ def test_monitor_sees_the_state_and_the_wall_contacts_and_can_stop():
 
 
 def test_blas_is_held_to_one_thread_during_a_run_and_released_after():
-    """OpenBLAS's spinning threads take the cores from the kernels' (a recorded flume ran 2.7x
-    slower on 2 threads): the run holds BLAS to one thread, monitors included."""
+    """OpenBLAS's spinning threads take the cores from the kernels' (a recorded flume ran 2.2x
+    slower on 2 threads than on 1): the run holds BLAS to one thread, monitors included."""
     threadpoolctl = pytest.importorskip("threadpoolctl")
     blas = [p for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]
     if not blas:
