@@ -3,9 +3,10 @@
 :mod:`pipeline.replicate.stage`, prints and sets the exit code (0 all good, 1 some run failed,
 2 usage error; DESIGN.md section 5).
 
-Progress: on a terminal a bar per run in simulated seconds, with tqdm's estimate of the time
-left; elsewhere (logs, pipes) a plain line at every tenth of the run's duration with the
-simulated time, the wall time so far and a linear estimate of the time left. Each run ends with
+Progress: on a terminal a bar per replica in simulated seconds from its first second (the
+settling of its packing included), with tqdm's estimate of the time left; elsewhere (logs,
+pipes) a plain line at every tenth of the estimated total with the simulated time, the wall
+time so far and a linear estimate of the time left. Each run ends with
 a one-line summary (particles, simulated and wall time, DEM v, h, Fr, F'_peak, runup).
 
 :func:`register` adds the command to the ``pipeline`` parser.
@@ -107,6 +108,8 @@ class RunProgress:
                                  bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3f}/{total:.3f} s "
                                             "simulated [{elapsed}<{remaining}]")
         if self._bar is not None:
+            if abs(self._bar.total - duration_s) > 1e-9:  # the estimate firms up once settled
+                self._bar.total = round(duration_s, 6)
             self._bar.update(round(t_s - self._bar.n, 6))
         elif t_s >= self._next and t_s > 0:
             wall = time.perf_counter() - self._start

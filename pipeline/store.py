@@ -208,6 +208,17 @@ def read_run(path: Path) -> Run:
         )
 
 
+def read_tracks(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The video tracks of a run file and the video measurements stored with them (empty when
+    the run has no video)."""
+    with h5py.File(path, "r") as h5:
+        group = h5.get("tracks")
+        if group is None:
+            return {}, {}
+        return ({name: ds[()] for name, ds in group.items()},
+                {k: v.item() if hasattr(v, "item") else v for k, v in group.attrs.items()})
+
+
 def _json_or_text(value: Any) -> Any:
     """Attributes written as JSON (dicts, lists) come back as such; plain text stays text."""
     if isinstance(value, str) and value[:1] in "{[":

@@ -37,7 +37,19 @@ pore_pressure_ratio     (measured)   basal pore-pressure ratio lambda of a wet r
                                      measured value from ``/reduced``
 time_step_fraction      0.02         time step as a fraction of the shortest contact time
                                      (``dem.DT_FRACTION``; an addition, for the convergence study)
+approach                "inflow"     ``"inflow"``: the run's measured approach flow is fed in a short
+                                     way upstream of the depth station (:mod:`.inflow`); ``"release"``:
+                                     the grains of the release box are released at t = 0 (a dam break)
+inlet_offset_m          0.05         inflow: distance of the inlet upstream of the depth station, m
+feed_s                  (record)     inflow: how long the inlet feeds, s; default the measured depth
+                                     record at the station plus 0.15 s
+head_slope_deg          12           inflow: slope of the fed head's surface to the bed, degrees
+replicas                3            replicas per run with seeds seed, seed + 1, ... (the spread)
 ======================  ===========  ===================================================================
+
+With ``approach = "inflow"`` the release box, the bed friction and the pore-pressure ratio are not
+used (the inlet imposes what they would have produced); ``release_length_m`` and
+``release_height_m`` still bound ``depth_station_x_m`` from upstream.
 
 Why E = 5e7 Pa: glass or quartz grains have E ~ 5e10-7e10 Pa; the Hertz contact time scales as
 E^(-2/5), so a 1000x softer grain lets the time step be ~16x larger. Static loads, rebound
@@ -95,6 +107,16 @@ class DemConfig:
     depth_station_x_m: float | None = None
     pore_pressure_ratio: float | None = None
     time_step_fraction: float = 0.02
+    approach: str = "inflow"
+    inlet_offset_m: float = 0.05
+    feed_s: float | None = None
+    head_slope_deg: float = 12.0
+    replicas: int = 3
+
+    @property
+    def inflow(self) -> bool:
+        """The approach flow is fed in (not released from the box)."""
+        return self.approach == "inflow"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain, JSON-able values (a task's spec, the fingerprint, ``/dem`` attrs)."""
@@ -129,7 +151,15 @@ _BOUNDS: dict[str, tuple[float | None, float | None, bool, bool]] = {
     "depth_station_x_m": (None, None, False, False),
     "pore_pressure_ratio": (0.0, 1.0, False, False),
     "time_step_fraction": (0.0, 0.5, True, False),
+    "inlet_offset_m": (0.0, None, True, False),
+    "feed_s": (0.0, 60.0, True, False),
+    "head_slope_deg": (0.0, 90.0, True, False),
+    "replicas": (1.0, 20.0, False, False),
 }
+#: Values of ``approach``.
+APPROACHES = ("inflow", "release")
+#: Fields that must be integers.
+_INTEGERS = ("seed", "replicas")
 
 
 def _domain(low, high, low_open, high_open) -> str:
@@ -185,14 +215,21 @@ def dem_config(manifest: dict[str, Any], *, file: str | Callable[[str], str] = "
         if name not in table:
             continue
         value = table[name]
+        if name == "approach":
+            if value not in APPROACHES:
+                raise fail("dem.approach", f"must be one of {', '.join(map(repr, APPROACHES))}, got {value!r}")
+            values[name] = value
+            continue
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise fail(f"dem.{name}", f"must be a finite number, got {value!r}")
-        if name == "seed" and not isinstance(value, int):
-            raise fail("dem.seed", f"must be an integer, got {value!r}")
+        if name in _INTEGERS and not isinstance(value, int):
+            raise fail(f"dem.{name}", f"must be an integer, got {value!r}")
         values[name] = value
     if scale is not None:
         values["scale"] = scale
     for name, value in values.items():
+        if name == "approach":
+            continue
         low, high, low_open, high_open = _BOUNDS[name]
         bad_low = low is not None and (value <= low if low_open else value < low)
         bad_high = high is not None and (value >= high if high_open else value > high)
@@ -261,4 +298,7 @@ def _resolve(config: DemConfig, manifest: dict[str, Any], fail, *, scale_given: 
     if not -config.release_length_m < station < x_barrier - d_eff:
         raise fail(station_field, f"{station:g} m is not between the back of the release box "
                    f"({-config.release_length_m:g} m) and the barrier face ({x_barrier:g} m)")
+    if config.inflow and not config.inlet_offset_m > d_eff:
+        raise fail("dem.inlet_offset_m", f"{config.inlet_offset_m:g} m: the inlet must lie more than one grain "
+                   f"({grain}) upstream of the depth station, outside its window")
     return DemConfig(**{**config.to_dict(), "width_m": width, "depth_station_x_m": float(station)})

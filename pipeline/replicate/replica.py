@@ -46,8 +46,9 @@ from dem.simulate import MAX_OVERLAP
 from pipeline import __version__
 from pipeline.physics import G_M_S2
 from pipeline.reduce.reduction import ReducedRun, reduce_run
-from pipeline.replicate.config import DemConfig
-from pipeline.replicate.scene import RELEASE_SOLID_FRACTION, ReplicaScene, build_scene
+from pipeline.replicate import inflow
+from pipeline.replicate.config import DemConfig, replicate_d_max
+from pipeline.replicate.scene import RELEASE_SOLID_FRACTION, InflowGrains, ReplicaScene, build_scene
 from pipeline.replicate.sensors import VirtualSensors
 from pipeline.run import Run, Source
 from pipeline.video.measure import measure
@@ -117,7 +118,57 @@ class ReplicateError(Exception):
     (a plain exception, so it pickles back from a scale-out worker)."""
 
 
-def replicate(spec: dict[str, Any], progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+def _released_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaScene, float]:
+    """The release-box scene, settled behind the gate (module docstring); and the settling time."""
+    ratio = spec.get("pore_pressure_ratio")
+    gated = build_scene(manifest, config, measured_pore_pressure_ratio=ratio, gate=True)
+    if progress is not None:
+        progress(0.0, SETTLE_MAX_S + config.duration_s)
+    settled, settle_s = settle(gated, config, threads=threads)
+    replica = build_scene(manifest, config, measured_pore_pressure_ratio=ratio,
+                          grains=(settled, gated.scene.radius.copy()))
+    return replica, settle_s
+
+
+def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaScene, float]:
+    """The scene fed by the run's approach flow (:mod:`pipeline.replicate.inflow`); and the time
+    its conveyor's packing took to settle."""
+    approach = inflow.ApproachFlow.from_dict(spec["approach"])
+    material = manifest["material"]
+    d_eff = replicate_d_max(material["d_max_m"], config.scale)
+    width = float(config.width_m)
+    periodic = width < float(manifest["flume"]["width_m"]) * (1 - 1e-9)
+    grains = dem.Material(density=float(material["solid_density_kg_m3"]), youngs_modulus=config.youngs_modulus_pa,
+                          poisson_ratio=config.poisson_ratio, restitution=config.restitution,
+                          friction=config.friction, contact="hertz", rolling_friction=config.rolling_friction)
+    total = inflow.TILE_SETTLE_MAX_S + config.duration_s
+    tick = None if progress is None else (lambda t: progress(t, total))
+    settle_start = [0.0]
+
+    def settling(t: float) -> None:
+        settle_start[0] = t
+        if tick:
+            tick(t)
+
+    tile = inflow.settle_tile(grains, d_eff, config.d_min_ratio, width, periodic, approach.depth_m,
+                              config.seed, threads=threads, progress=settling)
+    inlet = float(config.depth_station_x_m) - config.inlet_offset_m
+    feed = inflow.feed_seconds(approach, config.feed_s)
+    x, radius, phi = inflow.conveyor(tile, approach, inlet, feed, width, d_eff, config.head_slope_deg)
+    bed = inflow.uniform_bed_friction(float(manifest["flume"]["inclination_deg"]))
+    grains_in = InflowGrains(x, radius, approach.velocity_m_s, inlet, approach.bulk_density_kg_m3 / phi, bed)
+    replica = build_scene(manifest, config, inflow=grains_in)
+    replica.geometry.update(
+        approach=approach.to_dict(),
+        inlet_x_m=inlet, feed_s=feed, head_slope_deg=config.head_slope_deg, conveyor_solid_fraction=phi,
+        grain_density_kg_m3=approach.bulk_density_kg_m3 / phi, tile_grains=int(len(tile[1])),
+        depth_over_dmax=approach.depth_m / d_eff)
+    if approach.depth_m < inflow.MIN_DEPTH_OVER_DMAX * d_eff:
+        replica.flags.append("dem_too_shallow")
+    return replica, settle_start[0]
+
+
+def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | None = None) -> dict[str, Any]:
     """Simulate one run's replicate (module docstring); plain arrays and dicts out.
 
     Parameters
@@ -125,7 +176,8 @@ def replicate(spec: dict[str, Any], progress: Callable[[float], None] | None = N
     spec : dict
         See the module docstring.
     progress : callable, optional
-        ``progress(t_s)`` with the simulated time after each record of the flow.
+        ``progress(done_s, total_s)``: simulated seconds done, of an estimated total, from the
+        first second (the settling of the packing included).
 
     Returns
     -------
@@ -142,15 +194,14 @@ def replicate(spec: dict[str, Any], progress: Callable[[float], None] | None = N
     start = time.perf_counter()
     manifest, config = spec["manifest"], DemConfig.from_dict(spec["config"])
     threads = int(spec.get("threads") or 1)
-    ratio = spec.get("pore_pressure_ratio")
-    gated = build_scene(manifest, config, measured_pore_pressure_ratio=ratio, gate=True)
-    settled, settle_s = settle(gated, config, threads=threads)
-    replica = build_scene(manifest, config, measured_pore_pressure_ratio=ratio,
-                          grains=(settled, gated.scene.radius.copy()))
+    prepare = _inflow_scene if config.inflow else _released_scene
+    replica, settle_s = prepare(spec, manifest, config, threads, progress)
     scene, layout = replica.scene, replica.layout
+    flow_progress = None if progress is None else (
+        lambda t, _s=settle_s, _d=config.duration_s: progress(_s + t, _s + _d))
 
     record_dt, snapshots, dt = sampling(replica, config)
-    sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=progress)
+    sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=flow_progress)
     duration = record_dt * math.ceil(config.duration_s / record_dt - 1e-9)
     try:
         result = dem.simulate(scene, duration, dt=dt, record_every=record_dt / snapshots, record=(),

@@ -137,6 +137,20 @@ class SensorLayout:
     height_cell_m: float
 
 
+@dataclass(frozen=True)
+class InflowGrains:
+    """The conveyor of an imposed approach flow (:mod:`pipeline.replicate.inflow`): grain
+    centres upstream of the inlet and radii, m; their velocity, m/s; the inlet's x, m; the
+    grains' density, kg/m^3; the bed's friction and rolling resistance."""
+
+    x: np.ndarray
+    radius: np.ndarray
+    velocity_m_s: float
+    inlet_x_m: float
+    grain_density_kg_m3: float
+    bed_friction: float
+
+
 @dataclass
 class ReplicaScene:
     """A built replicate: the scene, its sensor layout, and what it is (JSON-able ``geometry``:
@@ -238,7 +252,7 @@ def release_packing(config: DemConfig, d_max_m: float, width_m: float) -> tuple[
 def build_scene(manifest: dict[str, Any], config: DemConfig, *,
                 measured_pore_pressure_ratio: float | None = None,
                 grains: tuple[np.ndarray, np.ndarray] | None = None,
-                gate: bool = False) -> ReplicaScene:
+                gate: bool = False, inflow: InflowGrains | None = None) -> ReplicaScene:
     """The replicate's scene and sensor layout (module docstring).
 
     Parameters
@@ -254,6 +268,9 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
         packing, or a test's own).
     gate : bool
         Add the closed gate ``gate`` (plane x = 0, normal -x), for settling before release.
+    inflow : InflowGrains, optional
+        Feed the grains in through an inlet instead of releasing them (no release box, no
+        back wall; the bed's friction and the grains' density are the inflow's).
 
     Returns
     -------
@@ -271,21 +288,31 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
         flags.append("dem_periodic_slice")
     if config.scale < 1:
         flags.append("dem_coarse_grained")
-    mu_bed, ratio, wet_flags = effective_bed_friction(manifest, config, measured_pore_pressure_ratio)
-    flags += wet_flags
+    if inflow is None:
+        mu_bed, ratio, wet_flags = effective_bed_friction(manifest, config, measured_pore_pressure_ratio)
+        flags += wet_flags
+        bed_rolling = config.rolling_friction * (1.0 - (ratio or 0.0))  # effective stress
+        density = float(material["solid_density_kg_m3"])
+    else:
+        mu_bed = bed_rolling = inflow.bed_friction
+        ratio, density = None, inflow.grain_density_kg_m3
 
-    mat = dem.Material(density=float(material["solid_density_kg_m3"]),
+    mat = dem.Material(density=density,
                        youngs_modulus=config.youngs_modulus_pa, poisson_ratio=config.poisson_ratio,
                        restitution=config.restitution, friction=config.friction, contact="hertz",
                        rolling_friction=config.rolling_friction)
     scene = dem.Scene(mat, gravity=gravity_vector(float(flume["inclination_deg"])))
-    x, radius = release_packing(config, d_eff, width) if grains is None else grains
-    scene.add_spheres(x=x, radius=radius)
+    if inflow is not None:
+        radius = inflow.radius
+        scene.add_inflow(inflow.x, radius, (inflow.velocity_m_s, 0.0, 0.0), inflow.inlet_x_m)
+    else:
+        x, radius = release_packing(config, d_eff, width) if grains is None else grains
+        scene.add_spheres(x=x, radius=radius)
 
-    bed_rolling = config.rolling_friction * (1.0 - (ratio or 0.0))  # effective stress
     scene.add_plane((0, 0, 0), (0, 0, 1), name="bed", friction=mu_bed, rolling_friction=bed_rolling)
-    scene.add_plane((-config.release_length_m, 0, 0), (1, 0, 0), name="back",
-                    friction=config.wall_friction)
+    if inflow is None:
+        scene.add_plane((-config.release_length_m, 0, 0), (1, 0, 0), name="back",
+                        friction=config.wall_friction)
     if periodic:
         scene.set_periodic(y=(0.0, width))
     else:

@@ -50,10 +50,11 @@ from pipeline.reduce.results import (
     write_text_if_changed,
 )
 from pipeline.reduce.stage import collect_results, run_files
+from pipeline.replicate import inflow, verdict
 from pipeline.replicate.config import FIELDS, DemConfig, dem_config
 from pipeline.replicate.replica import ReplicateError, reduce_replicate, replicate, replicate_task
 from pipeline.replicate.store import dem_fingerprint_of, read_dem, write_dem
-from pipeline.store import read_run_header, remove_stale_temporaries
+from pipeline.store import read_run_header, read_tracks, remove_stale_temporaries
 
 #: Bump when the replicate's rules change, so every run is redone.
 DEM_VERSION = 2
@@ -64,6 +65,11 @@ DEM_EXTRA_COLUMNS = (
     "dem_n_particles", "dem_d_max_m", "dem_scale", "dem_width_m", "dem_periodic",
     "dem_pore_pressure_ratio", "dem_bed_friction", "dem_dt_s", "dem_simulated_s",
     "dem_settle_s", "dem_wall_s", "dem_stopped_early", "dem_stop_reason",
+    "dem_approach", "dem_replicas",
+    *(f"dem_{q}_spread" for q in verdict.AVERAGED),
+    "dem_target_velocity_m_s", "dem_target_depth_m", "dem_target_density_kg_m3", "dem_approach_source",
+    "dem_velocity_match_rel_dev", "dem_depth_match_rel_dev", "dem_density_match_rel_dev", "dem_approach_ok",
+    "dem_depth_over_dmax",
 )
 _EXTRA_SOURCES = {
     "dem_n_particles": ("n_particles", None), "dem_d_max_m": ("geometry", "d_max_m"),
@@ -114,11 +120,12 @@ def campaign_origin(manifest_text: str, run_id: str) -> Callable[[str], str]:
     return lambda field_path: "campaign.toml" if holds(campaign, field_path) and not holds(own, field_path) else run_file
 
 
-def dem_fingerprint(input_fingerprint: str | None, config: DemConfig, pore_pressure_ratio: float | None) -> str:
+def dem_fingerprint(input_fingerprint: str | None, config: DemConfig, pore_pressure_ratio: float | None,
+                    approach: dict[str, Any] | None = None) -> str:
     """The fingerprint a run's ``/dem`` must hold to be current (module docstring)."""
     text = json.dumps({
         "input_fingerprint": input_fingerprint, "config": config.to_dict(),
-        "pore_pressure_ratio": pore_pressure_ratio, "package_version": __version__,
+        "pore_pressure_ratio": pore_pressure_ratio, "approach": approach, "package_version": __version__,
         "dem_version": DEM_VERSION,
     }, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -140,34 +147,61 @@ def _measured_ratio(path: Path, manifest: dict[str, Any]) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def _approach(path: Path) -> dict[str, Any]:
+    """The run's measured approach flow (:func:`pipeline.replicate.inflow.measured_approach`)."""
+    reduced = read_reduced(path)
+    if reduced is None:
+        raise InputError(path.name, "reduced", "no measured approach flow to feed the DEM replicate: "
+                         "run `pipeline reduce` first (or set dem.approach = \"release\")")
+    tracks, video = read_tracks(path)
+    approach = inflow.measured_approach(reduced, tracks, video)
+    if approach is None:
+        raise InputError(path.name, "reduced.velocity_m_s",
+                         "the run has no measured frontal velocity, approach depth and bulk density "
+                         f"to feed (v = {reduced.get('velocity_m_s')}, h = {reduced.get('depth_m')}); "
+                         "give them as [reduce] velocity_m_s and depth_m, or set dem.approach = \"release\"")
+    return approach.to_dict()
+
+
 def run_spec(path: Path, *, scale: float | None = None) -> tuple[dict[str, Any], str]:
     """The task spec of one run file and its DEM fingerprint.
 
     Raises
     ------
     InputError
-        A bad ``[dem]`` value, naming the file and field.
+        A bad ``[dem]`` value, naming the file and field, or (inflow) no measured approach flow.
     OSError, ValueError
         The run file cannot be read.
     """
     input_fingerprint, manifest, text, _ = read_run_header(path)
     origin = campaign_origin(text, path.stem)
     config = dem_config(manifest, file=origin, scale=scale)
-    ratio = _measured_ratio(path, manifest)
+    ratio = None if config.inflow else _measured_ratio(path, manifest)
+    approach = _approach(path) if config.inflow else None
     spec = {"run_id": path.stem, "manifest": manifest, "config": config.to_dict(), "pore_pressure_ratio": ratio,
-            "files": {f"dem.{name}": origin(f"dem.{name}") for name in FIELDS}}
-    return spec, dem_fingerprint(input_fingerprint, config, ratio)
+            "approach": approach, "files": {f"dem.{name}": origin(f"dem.{name}") for name in FIELDS}}
+    return spec, dem_fingerprint(input_fingerprint, config, ratio, approach)
 
 
-def summary_text(result: dict[str, Any], values: dict[str, Any]) -> str:
-    """One line per replicate: particles, simulated and wall time, DEM v, h, Fr, F'_peak, runup."""
+def summary_text(results: list[dict[str, Any]], summary: dict[str, Any]) -> str:
+    """One line per run: replicas, particles, simulated and wall time, DEM v, h (with the match
+    against the measured approach flow), Fr, F'_peak, runup (replica means)."""
+    values = summary["mean"]
+
     def show(key: str, fmt: str) -> str:
         value = values.get(key)
         return "—" if value is None or value != value else format(value, fmt)
 
-    return (f"{result['n_particles']} particles, {result['simulated_s']:.2f} s simulated, "
-            f"{result['wall_s']:.1f} s wall; DEM v {show('velocity_m_s', '.3g')} m/s, "
-            f"h {show('depth_m', '.3g')} m, Fr {show('froude', '.3g')}, "
+    first = results[0]
+    match = ""
+    if summary.get("target"):
+        worst_v = max(abs(r["match"]["velocity_rel_dev"]) for r in summary["replicas"])
+        worst_h = max(abs(r["match"]["depth_rel_dev"]) for r in summary["replicas"])
+        match = (f"; approach {'matched' if summary['approach_ok'] else 'MISSED'} "
+                 f"(|dv| <= {100 * worst_v:.1f} %, |dh| <= {100 * worst_h:.1f} %)")
+    return (f"{len(results)} replica{'s' if len(results) > 1 else ''}, {first['n_particles']} particles, "
+            f"{first['simulated_s']:.2f} s simulated, {summary['wall_s']:.1f} s wall; DEM v "
+            f"{show('velocity_m_s', '.3g')} m/s, h {show('depth_m', '.3g')} m{match}, Fr {show('froude', '.3g')}, "
             f"F'_peak {show('f_peak_n_per_m', '.4g')} N/m, runup {show('runup_m', '.3g')} m")
 
 
@@ -175,14 +209,67 @@ def _serial(progress: Callable[[str, float, float], None] | None):
     """The default task runner: in this process, one run after another, with progress."""
     def run(func, specs, labels, on_done):
         for index, (spec, label) in enumerate(zip(specs, labels, strict=True)):
-            duration = float(spec["config"]["duration_s"])
-            tick = None if progress is None else (lambda t, _label=label, _d=duration: progress(_label, t, _d))
+            tick = None if progress is None else (lambda t, total, _label=label: progress(_label, t, total))
             try:
                 result = replicate(spec, progress=tick)
             except Exception as exc:  # noqa: BLE001 - one run's failure must not stop the campaign
                 result = exc
             on_done(index, label, result)
     return run
+
+
+def replica_spec(spec: dict[str, Any], replica: int) -> dict[str, Any]:
+    """The task spec of one replica of a run: its seed is ``[dem] seed`` + the replica's index."""
+    config = dict(spec["config"], seed=int(spec["config"]["seed"]) + replica)
+    return {**spec, "config": config, "replica": replica}
+
+
+def replica_label(run_id: str, replica: int, replicas: int) -> str:
+    """A replica's task label (the run id alone for a single replica)."""
+    return run_id if replicas == 1 else f"{run_id} replica {replica + 1}/{replicas}"
+
+
+def _finish_run(path: Path, spec: dict[str, Any], fingerprint: str, results: list[Any]) -> tuple[str, str]:
+    """Reduce a run's replicas, check their approach flow and write ``/dem``: (status, message)."""
+    for result in results:
+        message = _failure_message(result)
+        if message is not None:
+            return "failed", message
+    try:
+        reduced_all = [reduce_replicate(spec["manifest"], result) for result in results]
+        summary = replicas_record(spec, results, [reduced for _, reduced in reduced_all])
+        run, reduced = reduced_all[0]
+        if not summary["approach_ok"] and "dem_approach_mismatch" not in run.flags:
+            run.flags.append("dem_approach_mismatch")
+        write_dem(path, results[0], run, reduced, fingerprint, replicas=summary)
+        return "done", summary_text(results, summary)
+    except InputError as exc:
+        return "failed", f"DEM replicate could not be reduced: {exc}"
+    except OSError as exc:
+        return "failed", f"{path}: cannot write /dem ({exc})"
+    except Exception as exc:  # noqa: BLE001 - one run's unexpected failure must not stop the campaign
+        return "failed", (f"unexpected error while reducing the DEM replicate "
+                          f"({type(exc).__name__}: {exc}); please report it with the run file")
+
+
+def replicas_record(spec: dict[str, Any], results: list[dict[str, Any]], reduced: list[Any]) -> dict[str, Any]:
+    """What ``/dem`` keeps of all the replicas: each one's predicted and approach values, seed,
+    cost and approach match; the mean and spread of each quantity; whether the approach flow
+    matched in every replica (:mod:`pipeline.replicate.verdict`)."""
+    target = spec.get("approach")
+    rows = []
+    for result, red in zip(results, reduced, strict=True):
+        values = {key: verdict.number(red.values.get(key)) for key in verdict.AVERAGED}
+        row = {"seed": int(result["config"]["seed"]), "values": values, "wall_s": result["wall_s"],
+               "n_particles": result["n_particles"], "simulated_s": result["simulated_s"]}
+        if target:
+            row["match"] = verdict.approach_match(target, values)
+        rows.append(row)
+    stats = verdict.summarise([r["values"] for r in rows])
+    ok = all(r["match"]["ok"] for r in rows) if target else True
+    return {"replicas": rows, "mean": {k: m for k, (m, _) in stats.items()},
+            "spread": {k: s for k, (_, s) in stats.items()}, "target": target, "approach_ok": ok,
+            "wall_s": float(sum(r["wall_s"] for r in rows))}
 
 
 def _failure_message(result: Any) -> str | None:
@@ -266,33 +353,26 @@ def dem_campaign(
         todo.append((path, spec, fingerprint))
 
     started = time.perf_counter()
+    tasks = [(i, k) for i, (_, spec, _) in enumerate(todo) for k in range(int(spec["config"]["replicas"]))]
+    done: dict[int, dict[int, Any]] = {}
 
     def on_done(index: int, label: str, result: Any) -> None:
         nonlocal started
-        path, spec, fingerprint = todo[index]
-        message = _failure_message(result)
-        if message is None:
-            try:
-                run, reduced = reduce_replicate(spec["manifest"], result)
-                write_dem(path, result, run, reduced, fingerprint)
-                message = summary_text(result, reduced.values)
-                status = "done"
-            except InputError as exc:
-                status, message = "failed", f"DEM replicate could not be reduced: {exc}"
-            except OSError as exc:
-                status, message = "failed", f"{path}: cannot write /dem ({exc})"
-            except Exception as exc:  # noqa: BLE001 - one run's unexpected failure must not stop the campaign
-                status, message = "failed", (f"unexpected error while reducing the DEM replicate "
-                                             f"({type(exc).__name__}: {exc}); please report it with the run file")
-        else:
-            status = "failed"
+        run_index, replica = tasks[index]
+        path, spec, fingerprint = todo[run_index]
+        done.setdefault(run_index, {})[replica] = result
+        if len(done[run_index]) < int(spec["config"]["replicas"]):
+            return
+        finished = done.pop(run_index)
+        results = [finished[k] for k in range(len(finished))]
+        status, message = _finish_run(path, spec, fingerprint, results)
         now = time.perf_counter()
-        emit(RunOutcome(label, status, message, seconds=now - started))
+        emit(RunOutcome(path.stem, status, message, seconds=now - started))
         started = now
 
     if todo:
-        specs = [spec for _, spec, _ in todo]
-        labels = [path.stem for path, _, _ in todo]
+        specs = [replica_spec(todo[i][1], k) for i, k in tasks]
+        labels = [replica_label(todo[i][0].stem, k, int(todo[i][1]["config"]["replicas"])) for i, k in tasks]
         runner = run_task or _serial(progress)
         runner(replicate_task, specs, labels=labels, on_done=on_done)
 
@@ -311,7 +391,30 @@ def _extras(attrs: dict[str, Any]) -> dict[str, Any]:
         if sub is not None:
             value = (value or {}).get(sub)
         row[column] = value
+    config, geometry = attrs.get("config") or {}, attrs.get("geometry") or {}
+    replicas = attrs.get("replicas") or {}
+    row["dem_approach"] = config.get("approach", "release")
+    row["dem_replicas"] = len(replicas.get("replicas", [])) or 1
+    row["dem_wall_s"] = replicas.get("wall_s", row["dem_wall_s"])
+    for q in verdict.AVERAGED:
+        row[f"dem_{q}_spread"] = (replicas.get("spread") or {}).get(q)
+    target = replicas.get("target") or {}
+    row.update(dem_target_velocity_m_s=target.get("velocity_m_s"), dem_target_depth_m=target.get("depth_m"),
+               dem_target_density_kg_m3=target.get("bulk_density_kg_m3"), dem_approach_source=target.get("source"),
+               dem_depth_over_dmax=geometry.get("depth_over_dmax"))
+    if target:
+        matches = [r["match"] for r in replicas.get("replicas", [])]
+        for key in ("velocity", "depth", "density"):  # the worst replica's
+            devs = [m[f"{key}_rel_dev"] for m in matches if verdict.number(m[f"{key}_rel_dev"]) == m[f"{key}_rel_dev"]]
+            row[f"dem_{key}_match_rel_dev"] = max(devs, key=abs) if devs else None
+        row["dem_approach_ok"] = bool(replicas.get("approach_ok"))
     return row
+
+
+def _replica_means(reduced: dict[str, Any], attrs: dict[str, Any]) -> dict[str, Any]:
+    """The stored replica's results row with the replicas' means of the averaged quantities."""
+    means = (attrs.get("replicas") or {}).get("mean") or {}
+    return {**reduced, **{k: v for k, v in means.items() if k in reduced or v is not None}}
 
 
 def collect_dem_results(out_dir: Path) -> pd.DataFrame:
@@ -330,7 +433,10 @@ def collect_dem_results(out_dir: Path) -> pd.DataFrame:
                 extra.append("dem_stale")
         except (InputError, OSError, ValueError, KeyError):
             extra.append("dem_stale")
-        rows.append({**results_row(record.reduced, extra), **_extras(record.attrs)})
+        replicas = record.attrs.get("replicas") or {}
+        if replicas.get("target") and not replicas.get("approach_ok"):
+            extra.append("dem_approach_mismatch")
+        rows.append({**results_row(_replica_means(record.reduced, record.attrs), extra), **_extras(record.attrs)})
     table = results_table(rows)
     extras = pd.DataFrame([{c: r.get(c) for c in DEM_EXTRA_COLUMNS} for r in sorted(rows, key=lambda r: r["run_id"])],
                           columns=list(DEM_EXTRA_COLUMNS))

@@ -8,7 +8,8 @@ Layout (format ``flume-dem/1``)::
                                 size, widths, open fraction, b/Dmax, frictions, lambda), layout
                                 (JSON: the virtual sensors), manifest_json (the replica's manifest),
                                 video (JSON: the measurements from the DEM tracks), wall_names
-                                (JSON), n_particles, mass_kg, dt_s, dt_limit_s, contact_time_s,
+                                (JSON), replicas (JSON: every replica's seed, values, cost and
+                                approach match; mean, spread; the measured approach flow), n_particles, mass_kg, dt_s, dt_limit_s, contact_time_s,
                                 record_dt_s, snapshots, simulated_s, settle_s, wall_s, n_steps, max_overlap,
                                 threads, stopped_early, stop_reason
     /dem/channels/<sensor>   as /channels: values (Pa); attrs kind, unit, sample_rate_hz, dt_s,
@@ -53,7 +54,7 @@ DEM_FORMAT = "flume-dem/1"
 FIGURES = ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "record_dt_s", "snapshots",
            "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap", "threads",
            "stopped_early", "stop_reason")
-_JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "manifest_json")
+_JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "manifest_json", "replicas")
 _SCALAR_META = ("height_m", "x_m", "area_m2")
 
 
@@ -77,7 +78,8 @@ def _attr(value: Any) -> Any:
         return _dumps(value)
 
 
-def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str) -> None:
+def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str,
+              replicas: dict[str, Any] | None = None) -> None:
     """Replace ``/dem`` of a run file with a replicate (module docstring layout), atomically.
 
     Parameters
@@ -92,6 +94,9 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         Its reduction.
     fingerprint : str
         The stage's fingerprint of the inputs (:func:`pipeline.replicate.stage.dem_fingerprint`).
+    replicas : dict, optional
+        Every replica's values, their mean and spread and the approach match
+        (:func:`pipeline.replicate.stage.replicas_record`); ``result`` is the first replica's.
     """
     arrays = result["arrays"]
     with atomic_h5(path, mode="a") as h5:
@@ -111,6 +116,7 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         group.attrs["wall_names"] = _dumps(result["wall_names"])
         group.attrs["manifest_json"] = _dumps(run.manifest)
         group.attrs["video"] = _dumps(run.attrs.get("video", {}))
+        group.attrs["replicas"] = _dumps(replicas or {})
 
         channels = group.create_group("channels", track_order=True)
         for channel in run.channels.values():
