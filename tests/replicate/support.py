@@ -31,5 +31,6 @@ def manifest(*, inclination_deg: float = 25.0, width_m: float = 0.05, barrier_x_
         "barrier": barrier_table,
         "logs": [{"name": "daq", "file": "daq.csv"}],
         "sensors": sensors,
-        "dem": copy.deepcopy(dem or {}),
+        # the release scene unless the test asks for the inflow (the rules here are the release's)
+        "dem": {"approach": "release", **copy.deepcopy(dem or {})},
     }

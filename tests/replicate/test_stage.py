@@ -18,22 +18,19 @@ from pipeline.scaleout import map_tasks
 from pipeline.synthetic.campaign import write_example_campaign
 
 GOOD = ["I25-C06-chk", "I25-C06-b50"]
+#: The runs have no video: their approach flow (v, h) is given as [reduce] values.
+APPROACH = {"I25-C06-chk": (1.91, 0.0325), "I25-C06-b50": (1.88, 0.0316)}
 BAD = "I20-C04-chk"
-#: Small and coarse: grains of 0.0215 m (Dmax 0.01 m at scale 0.1), a slice four grains wide, a
-#: 0.2 m x 0.08 m release; stiffer grains for the fast flows of the example's wet runs. The
-#: machinery is tested here, not the rheology: with rolling resistance these few 2 cm grains
-#: pile up at the check dam's plate with the front (the fifth grain) 3 cm short of the face, and
-#: the velocity window, which ends 2 cm short, takes in the stall (dem_froude NaN).
+#: Small: the real grains (Dmax 0.01 m) in a slice four grains wide (a whole slit period for the
+#: slit dam), fed for 0.15 s and run for at most 0.5 s, two replicas. The runs have no video:
+#: each replicate is fed the v and h of its run's [reduce] table.
 DEM_TABLE = """
 [dem]
-rolling_friction = 0.0
-release_length_m = 0.2
-release_height_m = 0.08
-width_m = 0.09
-scale = 0.1
-youngs_modulus_pa = 5e7
+width_m = 0.04
+feed_s = 0.15
+duration_s = 0.5
 time_step_fraction = 0.04
-duration_s = 1.2
+replicas = 2
 """
 
 
@@ -57,11 +54,14 @@ def digest(path):
 def campaign(tmp_path_factory):
     root = tmp_path_factory.mktemp("dem_stage")
     camp, out = root / "campaign", root / "out"
-    write_example_campaign(camp, runs=[*GOOD, BAD], video=False)
+    write_example_campaign(camp, runs=[*GOOD, BAD], video=False)  # v, h as [reduce] values
     with open(camp / "campaign.toml", "a") as f:
         f.write(DEM_TABLE)
+    for run, (v, h) in APPROACH.items():
+        with open(camp / run / "run.toml", "a") as f:
+            f.write(f"\n[reduce]\nvelocity_m_s = {v}\ndepth_m = {h}\n")
     with open(camp / BAD / "run.toml", "a") as f:
-        f.write("\n[dem]\nwidth_m = 0.03\n")  # fewer than 4 grains of 0.0215 m across
+        f.write("\n[dem]\nwidth_m = 0.03\n")  # fewer than 4 grains of 0.01 m across
     assert main(["ingest", str(camp), "--out", str(out)]) == 0
     assert main(["reduce", str(out)]) == 0
     before = {run: digest(out / "runs" / f"{run}.h5") for run in GOOD}
@@ -88,9 +88,16 @@ def test_dem_writes_the_replicates_and_the_comparison(campaign, first_dem, capsy
     assert list(dem_results.columns) == list(RESULTS_COLUMNS) + list(DEM_EXTRA_COLUMNS)
     assert sorted(dem_results.run_id) == sorted(GOOD)
     # the replicate is what was simulated: its grain size and slice, not the flume's
-    assert dem_results.dem_d_max_m.to_numpy() == pytest.approx([0.01 * 0.1 ** (-1 / 3)] * 2)
+    assert dem_results.dem_d_max_m.to_numpy() == pytest.approx([0.01] * 2)
     check = dem_results.set_index("run_id").loc["I25-C06-chk"]
-    assert check["b_over_dmax"] == 0 and bool(check["dem_periodic"]) and "dem_coarse_grained" in check["flags"]
+    assert check["b_over_dmax"] == 0 and bool(check["dem_periodic"]) and "dem_coarse_grained" not in check["flags"]
+    # fed from the runs' [reduce] v and h (no video), two replicas with a spread
+    results = pd.read_csv(out / "results.csv", dtype={"run_id": str}).set_index("run_id").loc[GOOD]
+    by_run = dem_results.set_index("run_id").loc[GOOD]
+    assert (by_run["dem_approach"] == "inflow").all() and (by_run["dem_approach_source"] == "values").all()
+    assert by_run["dem_target_velocity_m_s"].to_numpy() == pytest.approx(results["velocity_m_s"].to_numpy())
+    assert by_run["dem_target_depth_m"].to_numpy() == pytest.approx(results["depth_m"].to_numpy())
+    assert (by_run["dem_replicas"] == 2).all() and (by_run["dem_p_peak_pa_spread"] > 0).all()
 
 
 def test_a_bad_dem_value_fails_that_run_only_naming_file_and_field(campaign, first_dem):
@@ -130,7 +137,7 @@ def test_dem_reads_back_as_written_also_through_a_task_runner(campaign, tmp_path
     shutil.copy(out / "runs" / "I25-C06-b50.h5", path)
     with h5py.File(path, "a") as h5:  # a cheap record: the flow has not reached the barrier
         manifest = json.loads(h5.attrs["manifest_json"])
-        manifest["dem"]["duration_s"] = 0.2
+        manifest["dem"].update(duration_s=0.2, replicas=1)
         h5.attrs["manifest_json"] = json.dumps(manifest)
     kept = []
 
