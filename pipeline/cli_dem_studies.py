@@ -29,7 +29,7 @@ from pipeline.cli_common import (
 )
 
 #: The subcommands of ``pipeline dem`` this module adds.
-STUDY_COMMANDS = ("sweep", "convergence")
+STUDY_COMMANDS = ("sweep", "convergence", "slits")
 #: Columns of the sweep table printed on the terminal (all of them are in dem_sweep.csv).
 SWEEP_PRINTED = ("froude_set", "B", "n_spheres", "froude", "shock_depth_ratio", "face_runup_ratio",
                  "density_ratio", "h1_drift", "shock_speed_m_s", "shock_speed_mass_m_s",
@@ -284,6 +284,111 @@ def cmd_convergence(args) -> int:
     return EXIT_RUN_FAILED if failed.any() else EXIT_OK
 
 
+def add_slits_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``slits`` (``pipeline dem slits``) to ``subparsers``; returns its parser."""
+    from pipeline.studies import slits
+
+    parser = subparsers.add_parser(
+        "slits",
+        help="the slit-size study by DEM: alpha1, alpha2, passed fraction and runup against b/Dmax "
+        "-> DIR/dem_slits*.csv",
+        description="Feed one fixed approach flow (Froude number, depth in Dmax, the group's solid "
+        "fraction in water) per group of the reference paper's Fig. 3 (20 deg / Cs 0.4 / two slits, "
+        "25 deg / Cs 0.6 / one slit; the example campaign's flume) against a check dam and slit dams "
+        "of the given b/Dmax at the real grain size, with replicas; reduce each by the experiment's "
+        "rules and say, with numbers and spread, whether the DEM shows the paper's findings (alpha1 "
+        "unchanged; alpha2 flat up to 1.8, dropping 23 % / 30-40 % to 3.6, flat beyond; critical "
+        "spacing 3.6). Writes DIR/dem_slits.csv (every case), dem_slits_summary.csv and "
+        "dem_slits_claims.csv; `pipeline report` shows them when DIR is the campaign's OUT. "
+        "Definitions: docs/dem_studies.md.",
+        epilog="Exit codes: 0 all cases ran, 1 some case failed in the DEM, 2 usage error.",
+    )
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="folder for the tables (a campaign OUT works)")
+    parser.add_argument("--b-over-dmax", type=_values("b-over-dmax", 0.0, low_open=True),
+                        default=list(slits.B_OVER_DMAX), metavar="VALUES",
+                        help="slit spacings b/Dmax (the check dam is always added; default "
+                        f"{','.join(f'{b:g}' for b in slits.B_OVER_DMAX)})")
+    parser.add_argument("--froude", type=positive, default=slits.FROUDE,
+                        help=f"Froude number of the approach flow (default {slits.FROUDE:g})")
+    parser.add_argument("--depth-over-dmax", type=positive, default=slits.DEPTH_OVER_DMAX, metavar="R",
+                        help=f"approach depth in Dmax (default {slits.DEPTH_OVER_DMAX:g})")
+    parser.add_argument("--replicas", type=whole, default=slits.REPLICAS, metavar="N",
+                        help=f"replicas per case (default {slits.REPLICAS})")
+    parser.add_argument("--width", type=positive, default=slits.WIDTH_M, metavar="M",
+                        help=f"simulated slice, m: a check dam's; slit dams whole slit periods (default {slits.WIDTH_M:g})")
+    parser.add_argument("--feed", type=positive, default=slits.FEED_S, metavar="S",
+                        help=f"how long the inlet feeds, s (default {slits.FEED_S:g})")
+    parser.add_argument("--duration", type=positive, default=slits.DURATION_S, metavar="S",
+                        help=f"longest simulated time per case, s (default {slits.DURATION_S:g})")
+    parser.add_argument("--groups", choices=("both", "20-0.4", "25-0.6"), default="both",
+                        help="which group(s) of Fig. 3 (default both)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first replica (default 0)")
+    add_scaleout_arguments(parser, "the cases")
+    parser.set_defaults(handler=cmd_slits, func=cmd_slits)
+    return parser
+
+
+def cmd_slits(args) -> int:
+    import pandas as pd
+
+    from pipeline.errors import InputError
+    from pipeline.replicate.replica import ReplicateError, replicate_task
+    from pipeline.studies import slits
+
+    if (code := _check_out(args.out, "slits")) is not None:
+        return code
+    groups = [g for g in slits.GROUPS if args.groups in ("both", f"{g[0]:g}-{g[1]:g}")]
+    try:
+        specs = slits.study_specs(b_over_dmax=args.b_over_dmax, froude=args.froude,
+                                  depth_over_dmax=args.depth_over_dmax, replicas=args.replicas,
+                                  width_m=args.width, feed_s=args.feed, duration_s=args.duration,
+                                  groups=groups, seed=args.seed)
+    except InputError as exc:
+        print(f"pipeline dem slits: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from pipeline.progress import Progress
+
+    progress = Progress("slits", len(specs))
+    rows, failed = [], []
+    labels = [f"{s['run_id']} replica {s['replica'] + 1}" for s in specs]
+
+    def on_done(index, label, result):
+        if isinstance(result, dict):
+            row = slits.case_row(specs[index], result)
+            rows.append(row)
+            progress.line(f"{label}: done ({row['n_particles']} particles, {row['wall_s']:.0f} s; v "
+                          f"{row['velocity_m_s']:.3g} m/s, h {row['depth_m']:.3g} m, alpha1 {row['alpha1']:.3g}, "
+                          f"alpha2 {row['alpha2']:.3g}, passed {row['passed_fraction']:.2f})")
+        else:
+            message = str(result) if isinstance(result, InputError | ReplicateError | Exception) else \
+                getattr(result, "message", str(result))
+            failed.append((label, message))
+            progress.line(f"{label}: FAILED {message}")
+    start = time.perf_counter()
+    try:
+        task_runner(args)(replicate_task, specs, labels=labels, on_done=on_done)
+    except (ValueError, ConnectionError) as exc:
+        print(f"pipeline dem slits: {exc}", file=sys.stderr)
+        return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_RUN_FAILED
+    finally:
+        progress.close()
+    if not rows:
+        print("pipeline dem slits: no case ran", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    summary, claims = slits.write_study(args.out, pd.DataFrame(rows, columns=list(slits.CASE_COLUMNS)))
+    print(format_rows(summary, ("group", "b_over_dmax", "B", "n", "alpha1", "alpha1_spread", "alpha2",
+                                "alpha2_spread", "passed_fraction", "runup_m", "runup_ratio", "approach_ok")))
+    print()
+    for row in claims.itertuples(index=False):
+        print(f"{row.group}: {row.claim}: paper {row.paper}; DEM {row.dem}: {row.holds}")
+    print(f"wrote {args.out / slits.SLITS_CSV}, {slits.SLITS_SUMMARY_CSV}, {slits.SLITS_CLAIMS_CSV} "
+          f"({len(rows)} cases, {time.perf_counter() - start:.0f} s)")
+    for label, message in failed:
+        print(f"  FAILED {label}: {message}", file=sys.stderr)
+    return EXIT_RUN_FAILED if failed else EXIT_OK
+
+
 def build_parser():
     """``pipeline dem`` with only the ``sweep`` and ``convergence`` subcommands."""
     from pipeline.cli_common import Parser
@@ -294,10 +399,11 @@ def build_parser():
                                 required=True)
     add_sweep_parser(sub)
     add_convergence_parser(sub)
+    add_slits_parser(sub)
     return parser
 
 
 def main(argv: list[str]) -> int:
-    """Run ``sweep ...`` or ``convergence ...`` (``argv`` without the leading ``dem``)."""
+    """Run ``sweep ...``, ``convergence ...`` or ``slits ...`` (``argv`` without the leading ``dem``)."""
     args = build_parser().parse_args(argv)
     return args.handler(args)

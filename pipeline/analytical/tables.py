@@ -64,8 +64,22 @@ dem_H_jump, _rel_dev          the hydraulic jump at dem_froude, vs dem_shock_dep
 dem_H_energy, _rel_dev        point-mass runup 1 + dem_froude^2/2, vs dem_runup_ratio
 dem_max_abs_momentum_rel_dev  the largest |dem_H_momentum_rel_dev| over all runs (the reference
                               paper reports < 15.6 % between eq. 5 and its DEM)
-dem_n_particles, dem_wall_s,  particles, wall-clock time and simulated time of the replicate
-dem_simulated_s
+dem_n_particles, dem_wall_s,  particles, wall-clock time (all replicas) and simulated time of the
+dem_simulated_s               replicate
+dem_static_f_n_per_m          the replicate's static load per width, with ``_vs_exp_rel_dev``
+dem_replicas                  replicas averaged (their mean is each DEM value above)
+dem_velocity_match_rel_dev,   the approach flow's match: the worst replica's (DEM - measured) /
+dem_depth_match_rel_dev,      measured of v, h and bulk density (a released replicate: the mean's)
+dem_density_match_rel_dev
+dem_approach_ok               v within 5 % and h within 10 % (every replica)
+dem_comparable                approach ok and the flow at least 3 grains deep (no
+                              ``dem_too_shallow``): only then are verdicts given
+exp_<q>_u, dem_<q>_spread,    for q in p_peak_pa, f_peak_n_per_m, alpha1, alpha2, runup_m,
+dem_<q>_u_c, dem_<q>_verdict  static_f_n_per_m: the experiment's standard uncertainty, the
+                              replicas' standard deviation, u_c = sqrt(u^2 + spread^2) and
+                              ``agrees`` (|DEM - experiment| <= 2 u_c), ``differs`` or ``not
+                              compared``
+dem_agreements                "agreeing/compared" quantities of the run
 ============================  ===================================================================
 """
 from __future__ import annotations
@@ -111,7 +125,10 @@ DEM_VS_EXPERIMENT = (
     ("froude", "froude"), ("velocity_m_s", "velocity_m_s"), ("depth_m", "depth_m"),
     ("p_peak_pa", "p_peak_pa"), ("f_peak_n_per_m", "f_peak_n_per_m"), ("alpha1", "alpha1"),
     ("alpha2", "alpha2"), ("runup_m", "runup_m"), ("runup_ratio", "runup_ratio"),
+    ("static_f_n_per_m", "static_f_n_per_m"),
 )
+#: The impact response the DEM predicts, with a verdict each (``pipeline.replicate.verdict``).
+DEM_PREDICTED = ("p_peak_pa", "f_peak_n_per_m", "alpha1", "alpha2", "runup_m", "static_f_n_per_m")
 #: Columns appended by ``comparison_table(..., dem_results=...)``, in order (module docstring).
 DEM_COMPARISON_COLUMNS = tuple(
     c for stem, _ in DEM_VS_EXPERIMENT for c in (f"dem_{stem}", f"dem_{stem}_vs_exp_rel_dev")
@@ -120,6 +137,10 @@ DEM_COMPARISON_COLUMNS = tuple(
     "dem_H_momentum", "dem_H_momentum_rel_dev", "dem_H_jump", "dem_H_jump_rel_dev",
     "dem_H_energy", "dem_H_energy_rel_dev", "dem_max_abs_momentum_rel_dev",
     "dem_n_particles", "dem_wall_s", "dem_simulated_s",
+    "dem_replicas", "dem_velocity_match_rel_dev", "dem_depth_match_rel_dev", "dem_density_match_rel_dev",
+    "dem_approach_ok", "dem_comparable",
+) + tuple(c for q in DEM_PREDICTED for c in (f"exp_{q}_u", f"dem_{q}_spread", f"dem_{q}_u_c", f"dem_{q}_verdict")) + (
+    "dem_agreements",
 )
 
 
@@ -264,7 +285,55 @@ def _dem_columns(results: pd.DataFrame, dem_results: pd.DataFrame, alpha_u: floa
         "dem_wall_s": numeric_column(dem, "dem_wall_s"),
         "dem_simulated_s": numeric_column(dem, "dem_simulated_s"),
     })
+    out.update(_verdicts(results, dem, out))
     return pd.DataFrame(out, columns=list(DEM_COMPARISON_COLUMNS))
+
+
+def _truth(value) -> bool | None:
+    """A stored boolean (from the frame or read back from CSV text), else None."""
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, str) and value in ("True", "False"):
+        return value == "True"
+    return None
+
+
+def _verdicts(results: pd.DataFrame, dem: pd.DataFrame, out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The approach match and a verdict per predicted quantity (``pipeline.replicate.verdict``)."""
+    from pipeline.replicate import verdict
+
+    n = len(results)
+    cols: dict[str, np.ndarray] = {"dem_replicas": numeric_column(dem, "dem_replicas")}
+    for key in ("velocity", "depth", "density"):
+        column = numeric_column(dem, f"dem_{key}_match_rel_dev")
+        fallback = out.get(f"dem_{key}_m_s_vs_exp_rel_dev" if key == "velocity" else f"dem_{key}_m_vs_exp_rel_dev")
+        cols[f"dem_{key}_match_rel_dev"] = np.where(np.isfinite(column), column, fallback) if fallback is not None else column
+    dv, dh = cols["dem_velocity_match_rel_dev"], cols["dem_depth_match_rel_dev"]
+    with np.errstate(invalid="ignore"):
+        within = (np.abs(dv) <= verdict.VELOCITY_TOLERANCE) & (np.abs(dh) <= verdict.DEPTH_TOLERANCE)
+    stored = dem["dem_approach_ok"] if "dem_approach_ok" in dem else pd.Series([None] * n)
+    ok = np.array([t if (t := _truth(s)) is not None else bool(w) for s, w in zip(stored, within, strict=True)])
+    flags = dem["flags"].fillna("").astype(str) if "flags" in dem else pd.Series([""] * n)
+    shallow = flags.str.contains("dem_too_shallow").to_numpy()
+    has_dem = np.isfinite(numeric_column(dem, "dem_n_particles"))
+    comparable = ok & ~shallow & has_dem
+    cols["dem_approach_ok"] = np.where(has_dem, ok, False)
+    cols["dem_comparable"] = comparable
+    agree = np.zeros(n, int)
+    compared = np.zeros(n, int)
+    for q in DEM_PREDICTED:
+        exp, exp_u = numeric_column(results, q), numeric_column(results, f"{q}_u")
+        dem_q, spread = numeric_column(dem, q), numeric_column(dem, f"dem_{q}_spread")
+        judged = [verdict.verdict(*args) for args in zip(exp, exp_u, dem_q, spread, comparable, strict=True)]
+        cols[f"exp_{q}_u"] = exp_u
+        cols[f"dem_{q}_spread"] = spread
+        cols[f"dem_{q}_u_c"] = np.array([u for _, u in judged], float)
+        cols[f"dem_{q}_verdict"] = np.array([v if h else "" for (v, _), h in zip(judged, has_dem, strict=True)], object)
+        agree += np.array([v == verdict.AGREES for v, _ in judged])
+        compared += np.array([v != verdict.NOT_COMPARED for v, _ in judged])
+    cols["dem_agreements"] = np.array([f"{a}/{c}" if h and c else "" for a, c, h in zip(agree, compared, has_dem, strict=True)],
+                                      object)
+    return cols
 
 
 def read_results(out_dir: Path) -> pd.DataFrame:
