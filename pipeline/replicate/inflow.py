@@ -54,6 +54,9 @@ ARRIVAL_FRACTION = 0.2
 FEED_TAIL_S = 0.15
 #: Feed of a run without a depth record, s.
 FEED_CONSTANT_S = 0.3
+#: The replicate runs this long after the last fed grain reaches the barrier, s, at most (the
+#: deposit's static load; the stop rule may end it earlier, ``dem.duration_s`` caps it).
+AFTER_FEED_S = 0.4
 #: Length of the settled tile that is repeated along the conveyor, at least, m and in Dmax.
 TILE_LENGTH_M = 0.1
 TILE_LENGTH_DMAX = 8.0
@@ -132,6 +135,13 @@ def uniform_bed_friction(inclination_deg: float) -> float:
     mu_r g cos(theta) likewise (dem.Material notes: a sphere on a plane rolls at
     g (sin theta - mu_r cos theta) / 1.4)."""
     return math.tan(math.radians(inclination_deg))
+
+
+def flow_seconds(approach: ApproachFlow, feed_s: float, head_slope_deg: float, reach_m: float) -> float:
+    """Simulated time the measurement needs, s: the conveyor (head and feed) and the reach from
+    the inlet to the barrier crossed at v, then ``AFTER_FEED_S``."""
+    head = approach.depth_m / math.tan(math.radians(head_slope_deg))
+    return (head + reach_m) / approach.velocity_m_s + feed_s + AFTER_FEED_S
 
 
 def feed_seconds(approach: ApproachFlow, feed_s: float | None) -> float:

@@ -141,7 +141,11 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
     grains = dem.Material(density=float(material["solid_density_kg_m3"]), youngs_modulus=config.youngs_modulus_pa,
                           poisson_ratio=config.poisson_ratio, restitution=config.restitution,
                           friction=config.friction, contact="hertz", rolling_friction=config.rolling_friction)
-    total = inflow.TILE_SETTLE_MAX_S + config.duration_s
+    inlet = float(config.depth_station_x_m) - config.inlet_offset_m
+    feed = inflow.feed_seconds(approach, config.feed_s)
+    flow_s = min(config.duration_s, inflow.flow_seconds(approach, feed, config.head_slope_deg,
+                                                        float(manifest["barrier"]["x_m"]) - inlet))
+    total = inflow.TILE_SETTLE_MAX_S + flow_s
     tick = None if progress is None else (lambda t: progress(t, total))
     settle_start = [0.0]
 
@@ -152,8 +156,6 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
 
     tile = inflow.settle_tile(grains, d_eff, config.d_min_ratio, width, periodic, approach.depth_m,
                               config.seed, threads=threads, progress=settling)
-    inlet = float(config.depth_station_x_m) - config.inlet_offset_m
-    feed = inflow.feed_seconds(approach, config.feed_s)
     x, radius, phi = inflow.conveyor(tile, approach, inlet, feed, width, d_eff, config.head_slope_deg)
     bed = inflow.uniform_bed_friction(float(manifest["flume"]["inclination_deg"]))
     grains_in = InflowGrains(x, radius, approach.velocity_m_s, inlet, approach.bulk_density_kg_m3 / phi, bed)
@@ -162,7 +164,7 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
         approach=approach.to_dict(),
         inlet_x_m=inlet, feed_s=feed, head_slope_deg=config.head_slope_deg, conveyor_solid_fraction=phi,
         grain_density_kg_m3=approach.bulk_density_kg_m3 / phi, tile_grains=int(len(tile[1])),
-        depth_over_dmax=approach.depth_m / d_eff)
+        depth_over_dmax=approach.depth_m / d_eff, flow_s=flow_s)
     if approach.depth_m < inflow.MIN_DEPTH_OVER_DMAX * d_eff:
         replica.flags.append("dem_too_shallow")
     return replica, settle_start[0]
@@ -197,12 +199,12 @@ def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | N
     prepare = _inflow_scene if config.inflow else _released_scene
     replica, settle_s = prepare(spec, manifest, config, threads, progress)
     scene, layout = replica.scene, replica.layout
-    flow_progress = None if progress is None else (
-        lambda t, _s=settle_s, _d=config.duration_s: progress(_s + t, _s + _d))
+    flow_s = float(replica.geometry.get("flow_s", config.duration_s))
+    flow_progress = None if progress is None else (lambda t, _s=settle_s, _d=flow_s: progress(_s + t, _s + _d))
 
     record_dt, snapshots, dt = sampling(replica, config)
     sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=flow_progress)
-    duration = record_dt * math.ceil(config.duration_s / record_dt - 1e-9)
+    duration = record_dt * math.ceil(flow_s / record_dt - 1e-9)
     try:
         result = dem.simulate(scene, duration, dt=dt, record_every=record_dt / snapshots, record=(),
                               monitor=sensors, threads=threads)

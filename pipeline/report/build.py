@@ -2,8 +2,9 @@
 ``OUT/report/report.pdf``, the same content in both.
 
 Steps: :func:`~pipeline.report.inputs.load_inputs` (everything optional, what is missing is
-listed), build the :class:`~pipeline.report.document.Document` (summary, per run, numerics,
-provenance), render the PDF (which draws every figure once and keeps its PNG), then the HTML.
+listed), build the :class:`~pipeline.report.document.Document` (summary with the DEM slit-size
+study beside Fig. 3 when it exists, per run, numerics, the DEM replicates and sweep when they
+exist, provenance), render the PDF (which draws every figure once and keeps its PNG), then the HTML.
 Both files are written to hidden temporaries in ``OUT/report`` and renamed over the targets
 (:func:`os.replace`), so a reader never sees half a report and an earlier report stays until
 the new one is complete. Nothing is written anywhere else; the campaign folder is only read.
@@ -19,8 +20,9 @@ from pathlib import Path
 
 from pipeline import __version__
 from pipeline.report.dem_replicates import replicate_section
+from pipeline.report.dem_slits import slits_section
 from pipeline.report.dem_studies import sweep_section
-from pipeline.report.document import Document
+from pipeline.report.document import Document, Section
 from pipeline.report.figures import model_parameters
 from pipeline.report.html import render_html
 from pipeline.report.inputs import CampaignInputs, failure_of, load_inputs
@@ -61,6 +63,14 @@ class ReportResult:
     seconds: dict[str, float] = field(default_factory=dict)
 
 
+def insert_after(section: Section, anchor: str, block: Section | None) -> Section:
+    """``section`` with ``block`` (if any) right after its subsection ``anchor`` (else at the end)."""
+    if block is not None:
+        anchors = [getattr(b, "anchor", None) for b in section.blocks]
+        section.blocks.insert(anchors.index(anchor) + 1 if anchor in anchors else len(section.blocks), block)
+    return section
+
+
 def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
                    built_utc: datetime | None = None) -> Document:
     """The report's document for these inputs (figures not yet drawn)."""
@@ -73,7 +83,7 @@ def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
         subtitle=f"{len(inputs.runs)} runs in {inputs.out_dir} — built {built_utc:%Y-%m-%d %H:%M} UTC "
                  f"by flume-pipeline {__version__}",
         sections=[
-            summary_section(inputs, params),
+            insert_after(summary_section(inputs, params), "fig3", slits_section(inputs.out_dir)),
             runs_section(inputs),
             numerics_section(inputs, params),
             *([dem] if (dem := replicate_section(inputs)) is not None else []),

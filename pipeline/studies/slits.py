@@ -66,10 +66,12 @@ CASE_COLUMNS = (
     "velocity_match_rel_dev", "depth_match_rel_dev", "alpha1", "alpha2", "p_peak_pa", "f_peak_n_per_m",
     "runup_m", "runup_ratio", "passed_fraction", "n_particles", "width_m", "simulated_s", "wall_s", "flags",
 )
+#: Quantities summed up over a case's replicas.
+SUMMARISED = ("alpha1", "alpha2", "passed_fraction", "runup_m", "runup_ratio")
 SUMMARY_COLUMNS = (
     "group", "inclination_deg", "solid_fraction", "barrier_type", "b_over_dmax", "B", "n",
-    *(f"{q}{s}" for q in ("alpha1", "alpha2", "passed_fraction", "runup_m") for s in ("", "_spread", "_u")),
-    "runup_ratio", "approach_ok", "flags",
+    *(f"{q}{s}" for q in SUMMARISED for s in ("", "_spread", "_u")),
+    "approach_ok", "flags",
 )
 CLAIMS_COLUMNS = ("group", "claim", "paper", "dem", "holds")
 
@@ -176,12 +178,11 @@ def summary_table(cases: pd.DataFrame) -> pd.DataFrame:
         row: dict[str, Any] = {"group": group, "b_over_dmax": b, "n": len(part)}
         for key in ("inclination_deg", "solid_fraction", "barrier_type", "B"):
             row[key] = part[key].iloc[0]
-        for q in ("alpha1", "alpha2", "passed_fraction", "runup_m"):
+        for q in SUMMARISED:
             values = pd.to_numeric(part[q], errors="coerce").dropna().to_numpy()
             row[q] = float(values.mean()) if values.size else math.nan
             row[f"{q}_spread"] = float(values.std(ddof=1)) if values.size > 1 else math.nan
             row[f"{q}_u"] = row[f"{q}_spread"] / math.sqrt(values.size) if values.size > 1 else math.nan
-        row["runup_ratio"] = float(pd.to_numeric(part["runup_ratio"], errors="coerce").mean())
         row["approach_ok"] = bool(part["approach_ok"].astype(bool).all())
         row["flags"] = ";".join(sorted({f for text in part["flags"].fillna("") for f in str(text).split(";") if f}))
         rows.append(row)

@@ -167,3 +167,70 @@ def pdf_page_count(path: Path) -> int:
         return len(PdfReader(str(path)).pages)
     except ImportError:
         return len(re.findall(rb"/Type\s*/Page\b", Path(path).read_bytes()))
+
+
+#: Runs of the hand-made DEM comparison: approach matched, approach missed, no replicate.
+DEM_MATCHED, DEM_MISSED, DEM_NONE = "R-OK", "R-MISS", "R-NODEM"
+#: The experiment's value of each predicted quantity (results.csv; u = 5 %).
+DEM_EXPERIMENT = {"p_peak_pa": 20000.0, "f_peak_n_per_m": 900.0, "alpha1": 1.5, "alpha2": 3.0,
+                  "runup_m": 0.15, "static_f_n_per_m": 100.0}
+
+
+def write_dem_comparison(out: Path, *, predicted=tuple(DEM_EXPERIMENT), approach: bool = True) -> None:
+    """results.csv and a comparison.csv with the DEM columns of ``pipeline dem``, by hand.
+
+    R-OK: approach matched (v +2.1 %, h +1.6 %, rho -14 %), every quantity agrees except alpha2
+    (DEM 4.5 against 3.0 ± 0.15: differs); R-MISS: approach missed, nothing compared; R-NODEM:
+    no replicate. ``predicted`` and ``approach`` leave columns out, as an older file would.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    ids = [DEM_MATCHED, DEM_MISSED, DEM_NONE]
+    results = pd.DataFrame({"run_id": ids, "velocity_m_s": [2.0, 2.5, 3.0], "depth_m": [0.03, 0.04, 0.05],
+                            "froude": [3.7, 4.0, 4.3]})
+    comparison = pd.DataFrame({"run_id": ids, "alpha_u": 0.3, "dem_froude": [3.8, 4.6, np.nan],
+                               "dem_n_particles": [1500, 1600, np.nan], "dem_wall_s": [40.0, 50.0, np.nan]})
+    if approach:
+        comparison = comparison.assign(
+            dem_replicas=[2, 2, np.nan], dem_velocity_match_rel_dev=[0.021, 0.08, np.nan],
+            dem_depth_match_rel_dev=[0.016, 0.02, np.nan], dem_density_match_rel_dev=[-0.14, -0.12, np.nan],
+            dem_approach_ok=[True, False, False], dem_comparable=[True, False, False],
+            dem_agreements=["5/6", "", ""])
+    for q, value in DEM_EXPERIMENT.items():
+        results[q], results[f"{q}_u"] = [value, 1.1 * value, 1.2 * value], 0.05 * value
+        if q not in predicted:
+            continue
+        dem = 1.5 * value if q == "alpha2" else 1.02 * value
+        comparison[f"dem_{q}"] = [dem, 0.9 * value, np.nan]
+        comparison[f"exp_{q}_u"] = [0.05 * value, 0.055 * value, 0.06 * value]
+        comparison[f"dem_{q}_spread"] = [0.02 * value, 0.01 * value, np.nan]
+        comparison[f"dem_{q}_u_c"] = np.hypot(comparison[f"exp_{q}_u"], np.nan_to_num(comparison[f"dem_{q}_spread"]))
+        comparison[f"dem_{q}_verdict"] = ["differs" if q == "alpha2" else "agrees", "not compared", ""]
+    results.to_csv(out / "results.csv", index=False)
+    comparison.to_csv(out / "comparison.csv", index=False, na_rep="")
+
+
+#: Groups of the hand-made slit study: (group, inclination, solid fraction).
+SLIT_GROUPS = (("20-0.4", 20.0, 0.4), ("25-0.6", 25.0, 0.6))
+SLIT_SPACINGS = (0.0, 1.2, 2.0, 3.6, 5.0)
+
+
+def write_dem_slits(out: Path, *, claims: bool = True) -> None:
+    """dem_slits_summary.csv (two groups, the check dam and four spacings) and dem_slits_claims.csv
+    (one the DEM cannot judge, one that does not hold), as ``pipeline dem slits`` writes them."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for group, incl, cs in SLIT_GROUPS:
+        for b in SLIT_SPACINGS:
+            alpha2 = 3.0 if b <= 1.8 else 2.2
+            rows.append({"group": group, "inclination_deg": incl, "solid_fraction": cs,
+                         "barrier_type": "check" if b == 0 else "slit", "b_over_dmax": b, "B": b / 10, "n": 3,
+                         "alpha1": 1.6 + (incl - 20) / 25, "alpha1_spread": 0.1, "alpha1_u": 0.08, "alpha2": alpha2,
+                         "alpha2_spread": 0.2, "alpha2_u": 0.15, "passed_fraction": min(b / 6, 1.0),
+                         "passed_fraction_spread": 0.02, "runup_m": 0.1 - 0.01 * b, "runup_m_spread": 0.005,
+                         "runup_ratio": (0.1 - 0.01 * b) / 0.03, "approach_ok": True, "flags": ""})
+    pd.DataFrame(rows).to_csv(out / "dem_slits_summary.csv", index=False)
+    if claims:
+        pd.DataFrame({"group": ["20-0.4", "20-0.4"],
+                      "claim": ["alpha1 unchanged by b/Dmax", "alpha2 drops 23 % from 1.8 to 3.6"],
+                      "paper": ["flat", "-23 %"], "dem": ["1.60 ± 0.10 at every b/Dmax", "-27 %"],
+                      "holds": ["n/a", "no"]}).to_csv(out / "dem_slits_claims.csv", index=False)
