@@ -25,8 +25,9 @@ from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifes
 from pipeline.run import RawLog, Run, Source
 from pipeline.store import read_fingerprint, remove_stale_temporaries, run_path, write_run
 
-#: options that change what ingest writes; part of the fingerprint
-INGEST_OPTIONS_VERSION = 1
+#: bumped when what ingest writes changes (its options, or a rule such as the video's depth
+#: rule); part of the fingerprint
+INGEST_OPTIONS_VERSION = 2
 #: the name of a run's video among its sources
 VIDEO_SOURCE = "video"
 

@@ -7,6 +7,12 @@ velocity v, the approach depth h, the bulk density rho and (with video) the dept
 the station. The replicate imposes them, as DEM studies of flume impacts do (the model is
 matched to the measured approach flow; its impact response is then the prediction):
 
+* **Head**: the fed head's surface rises from the inlet at ``head_slope_deg`` (12 deg) to the
+  bed, over at most half the distance from the station to the barrier (so that the full depth
+  passes the station before the front reaches the barrier, as the depth rule assumes). A head
+  as steep as the records show (a step) collapses forward on leaving the inlet: in trials on
+  20 deg the front then reached the barrier 11 % faster than fed (2 % with the 12 deg head;
+  on 25 deg 0.7 %).
 * **Inlet**: a conveyor (:meth:`dem.Scene.add_inflow`) upstream of the inlet x_in =
   station - ``inlet_offset_m`` moves at the measured v; its grains are set free as they cross
   the inlet. The conveyor holds a settled random packing (:func:`settle_tile`, tiled along x),
@@ -137,11 +143,10 @@ def uniform_bed_friction(inclination_deg: float) -> float:
     return math.tan(math.radians(inclination_deg))
 
 
-def flow_seconds(approach: ApproachFlow, feed_s: float, head_slope_deg: float, reach_m: float) -> float:
+def flow_seconds(approach: ApproachFlow, feed_s: float, head_m: float, reach_m: float) -> float:
     """Simulated time the measurement needs, s: the conveyor (head and feed) and the reach from
     the inlet to the barrier crossed at v, then ``AFTER_FEED_S``."""
-    head = approach.depth_m / math.tan(math.radians(head_slope_deg))
-    return (head + reach_m) / approach.velocity_m_s + feed_s + AFTER_FEED_S
+    return (head_m + reach_m) / approach.velocity_m_s + feed_s + AFTER_FEED_S
 
 
 def feed_seconds(approach: ApproachFlow, feed_s: float | None) -> float:
@@ -237,24 +242,29 @@ def tile_solid_fraction(x: np.ndarray, r: np.ndarray, length: float, width_m: fl
     return station_bulk_density(x, r, 1.0, 0.0, length, width_m, depth_m, 0.0)
 
 
+def head_length(depth_m: float, head_slope_deg: float, max_head_m: float = math.inf) -> float:
+    """Length of the fed head, m: the depth over tan(slope), at most ``max_head_m``."""
+    return min(depth_m / math.tan(math.radians(head_slope_deg)), max_head_m)
+
+
 def conveyor(tile: tuple[np.ndarray, np.ndarray, float], approach: ApproachFlow, inlet_x_m: float,
-             feed_s: float, width_m: float, d_max_m: float,
-             head_slope_deg: float = 90.0) -> tuple[np.ndarray, np.ndarray, float]:
+             feed_s: float, width_m: float, d_max_m: float, head_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
     """The conveyor's grains (centres upstream of the inlet, radii) and their solid fraction.
 
-    The tile is repeated upstream of the inlet for ``feed_s`` v of conveyor and cut at
-    ``h relative_depth(xi / v) - cut_offset`` (module docstring).
+    The tile is repeated upstream of the inlet for the head (``head_m`` long, the depth rising
+    linearly from 0) and ``feed_s`` v of body, cut at ``h relative_depth(xi / v) - cut_offset``
+    (module docstring).
     """
     tx, tr, length = tile
     v, h = approach.velocity_m_s, approach.depth_m
     offset = cut_offset(tx, tr, length, width_m, d_max_m, h)
-    conveyor_length = max(v * feed_s + h / math.tan(math.radians(head_slope_deg)), length)
+    conveyor_length = max(v * feed_s + head_m, length)
     copies = math.ceil(conveyor_length / length)
     x = np.concatenate([tx + np.array([inlet_x_m - (k + 1) * length, 0.0, 0.0]) for k in range(copies)])
     r = np.tile(tr, copies)
     xi = inlet_x_m - x[:, 0]  # distance upstream of the inlet
-    ramp = h / math.tan(math.radians(head_slope_deg))  # the head, ahead of the record
-    rel = np.where(xi < ramp, xi / ramp * approach.relative_depth(0.0), approach.relative_depth((xi - ramp) / v))
+    ramp = max(head_m, 1e-12)  # the head, ahead of the record
+    rel = np.where(xi < ramp, xi / ramp * approach.relative_depth(0.0), approach.relative_depth((xi - head_m) / v))
     cut = h * rel - offset
     keep = (xi <= conveyor_length) & (x[:, 2] <= cut) & (xi > 0)
     keep_tile = tx[:, 2] <= h - offset

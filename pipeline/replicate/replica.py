@@ -143,8 +143,10 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
                           friction=config.friction, contact="hertz", rolling_friction=config.rolling_friction)
     inlet = float(config.depth_station_x_m) - config.inlet_offset_m
     feed = inflow.feed_seconds(approach, config.feed_s)
-    flow_s = min(config.duration_s, inflow.flow_seconds(approach, feed, config.head_slope_deg,
-                                                        float(manifest["barrier"]["x_m"]) - inlet))
+    x_barrier = float(manifest["barrier"]["x_m"])
+    head = inflow.head_length(approach.depth_m, config.head_slope_deg,
+                              0.5 * (x_barrier - float(config.depth_station_x_m)))
+    flow_s = min(config.duration_s, inflow.flow_seconds(approach, feed, head, x_barrier - inlet))
     total = inflow.TILE_SETTLE_MAX_S + flow_s
     tick = None if progress is None else (lambda t: progress(t, total))
     settle_start = [0.0]
@@ -156,13 +158,13 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
 
     tile = inflow.settle_tile(grains, d_eff, config.d_min_ratio, width, periodic, approach.depth_m,
                               config.seed, threads=threads, progress=settling)
-    x, radius, phi = inflow.conveyor(tile, approach, inlet, feed, width, d_eff, config.head_slope_deg)
+    x, radius, phi = inflow.conveyor(tile, approach, inlet, feed, width, d_eff, head)
     bed = inflow.uniform_bed_friction(float(manifest["flume"]["inclination_deg"]))
     grains_in = InflowGrains(x, radius, approach.velocity_m_s, inlet, approach.bulk_density_kg_m3 / phi, bed)
     replica = build_scene(manifest, config, inflow=grains_in)
     replica.geometry.update(
         approach=approach.to_dict(),
-        inlet_x_m=inlet, feed_s=feed, head_slope_deg=config.head_slope_deg, conveyor_solid_fraction=phi,
+        inlet_x_m=inlet, feed_s=feed, head_m=head, conveyor_solid_fraction=phi,
         grain_density_kg_m3=approach.bulk_density_kg_m3 / phi, tile_grains=int(len(tile[1])),
         depth_over_dmax=approach.depth_m / d_eff, flow_s=flow_s)
     if approach.depth_m < inflow.MIN_DEPTH_OVER_DMAX * d_eff:

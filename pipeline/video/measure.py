@@ -10,10 +10,14 @@ Pure numerics on arrays (DESIGN.md section 6 definitions); times are DAQ seconds
   Frame-to-frame differences are never used. With fewer than ``MIN_FIT_FRAMES`` frames in the
   window v is not measured (flag ``no_velocity``).
 * **h**: the maximum of the (5-frame median filtered) depth at the station before the reflected
-  shock reaches it. The shock is the first rise after impact that exceeds by ``SHOCK_RISE``
-  (10 %) everything seen before; its arrival is the foot of that rise (followed back while the
-  depth increases), so the rise itself never counts as approach depth. Without such a rise
-  (flag ``no_shock_detected``) h is the maximum over the record.
+  shock reaches it. The shock is the first record after impact that exceeds by ``SHOCK_RISE``
+  (10 %) either everything seen before (an abrupt bore) or the largest depth the station saw up
+  to the impact (a gradual backwater, as behind a slit dam, rises by less than 10 % from one
+  record to the next; nothing the barrier does can reach the station before the impact); its
+  arrival is the foot of that rise (followed back while the depth increases, and for a gradual
+  rise back to the last record within ``FOOT_RISE`` (2 %) of the pre-impact depth), so the rise
+  itself never counts as approach depth. Without such a rise (flag ``no_shock_detected``) h is
+  the maximum over the record.
 * **shock depth** h1: the largest filtered depth at the station after the shock arrived (the
   plateau behind the shock, which the momentum model predicts; DESIGN.md section 6).
 * **runup**: the maximum of the (3-frame median filtered) material height at the face.
@@ -34,6 +38,8 @@ FIT_FAR_M = 0.40
 FIT_NEAR_M = 0.02
 MIN_FIT_FRAMES = 6
 SHOCK_RISE = 0.10
+#: The foot of a slow rise: the last record at most this much above the pre-impact depth.
+FOOT_RISE = 0.02
 
 
 @dataclass
@@ -109,13 +115,8 @@ def measure(t: np.ndarray, x_front: np.ndarray, depth_station: np.ndarray, face_
 
     depth = median_filter(np.nan_to_num(depth_station), size=5, mode="nearest")
     scatter = _robust_sigma(np.nan_to_num(depth_station) - depth)
-    before = np.concatenate(([0.0], np.maximum.accumulate(depth)[:-1]))
-    # the shock can only come after the impact; without one the surge's own rise would pass
-    rise = np.flatnonzero((t > impact) & (depth > (1 + SHOCK_RISE) * before) & (before > 2 * cell_m)) if np.isfinite(impact) else np.array([], int)
-    if rise.size:
-        k = int(rise[0])
-        while k > 0 and depth[k - 1] < depth[k]:  # back down the rise to its foot
-            k -= 1
+    k = _shock_foot(t, depth, impact, 2 * cell_m) if np.isfinite(impact) else None
+    if k is not None:
         out.shock_arrival_s = float(t[k])
         out.depth_m = float(depth[: k + 1].max())
         out.depth_time_s = float(t[int(np.argmax(depth[: k + 1]))])
@@ -133,6 +134,27 @@ def measure(t: np.ndarray, x_front: np.ndarray, depth_station: np.ndarray, face_
     out.runup_m, out.runup_time_s = float(face[k]), float(t[k])
     out.runup_u = float(np.hypot(height_u, _robust_sigma(np.nan_to_num(face_height) - face)))
     return out
+
+
+def _shock_foot(t: np.ndarray, depth: np.ndarray, impact: float, least_m: float) -> int | None:
+    """Index of the foot of the reflected shock at the station, or None (module docstring)."""
+    before = np.concatenate(([0.0], np.maximum.accumulate(depth)[:-1]))
+    after = t > impact
+    # an abrupt rise: above everything seen before
+    rise = np.flatnonzero(after & (depth > (1 + SHOCK_RISE) * before) & (before > least_m))
+    # a gradual one (a backwater): above the depth the station saw up to the impact
+    level = float(depth[t <= impact].max()) if np.any(t <= impact) else 0.0
+    slow = np.flatnonzero(after & (depth > (1 + SHOCK_RISE) * level)) if level > least_m else np.array([], int)
+    if not rise.size and not slow.size:
+        return None
+    found = int(min(rise[0] if rise.size else len(t), slow[0] if slow.size else len(t)))
+    k = found
+    while k > 0 and depth[k - 1] < depth[k]:  # back down the rise to its foot
+        k -= 1
+    if slow.size and found == slow[0]:  # a slow rise is noisy: its foot is where it left the level
+        below = np.flatnonzero(depth[:found] <= (1 + FOOT_RISE) * level)
+        k = min(k, int(below[-1])) if below.size else k
+    return k
 
 
 def _robust_sigma(residual: np.ndarray) -> float:

@@ -55,10 +55,10 @@ def test_the_conveyor_is_cut_so_that_the_camera_rule_reads_the_measured_depth(ti
     x, r, length = tile
     assert length == pytest.approx(0.1) and np.all((x[:, 0] >= 0) & (x[:, 0] < length))
     approach = inflow.ApproachFlow(2.0, 0.035, 1800.0)
-    cx, cr, phi = inflow.conveyor(tile, approach, inlet_x_m=1.0, feed_s=0.2, width_m=0.05, d_max_m=0.01,
-                                  head_slope_deg=12.0)
+    head = inflow.head_length(0.035, 12.0)
+    assert head == pytest.approx(0.035 / math.tan(math.radians(12.0))) and inflow.head_length(0.035, 12.0, 0.1) == 0.1
+    cx, cr, phi = inflow.conveyor(tile, approach, inlet_x_m=1.0, feed_s=0.2, width_m=0.05, d_max_m=0.01, head_m=head)
     assert np.all(cx[:, 0] < 1.0) and 0.45 < phi < 0.62
-    head = 0.035 / math.tan(math.radians(12.0))
     body = [surface_height(cx, cr, lo, lo + 0.02, 0.05, 0.01) for lo in np.arange(1.0 - 0.4 - head, 1.0 - head - 0.02, 0.01)]
     assert np.mean(body) == pytest.approx(0.035, rel=0.03)  # the rule on the body reads h
     tip = surface_height(cx, cr, 1.0 - 0.02, 1.0, 0.05, 0.01)
