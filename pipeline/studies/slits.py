@@ -25,7 +25,8 @@ tuned towards the paper.
   and the critical spacing by the experiment's own rules
   (:func:`pipeline.reduce.campaign_view.alpha2_bands`); alpha1 unchanged, alpha2 flat up to
   1.8 and flat from 3.6 on by a weighted straight-line fit over those slit spacings: flat when
-  the fitted change over the range is within 2 standard errors of zero.
+  the fitted change over the range is within 2 standard errors of zero. Cases too shallow for
+  their grains or whose approach flow missed are left out of the claims.
 
 :func:`write_study` writes ``DIR/dem_slits.csv`` (cases), ``dem_slits_summary.csv`` and
 ``dem_slits_claims.csv`` atomically.
@@ -74,6 +75,8 @@ SUMMARY_COLUMNS = (
     "approach_ok", "flags",
 )
 CLAIMS_COLUMNS = ("group", "claim", "paper", "dem", "holds")
+#: Cases the claims are not judged on: a flow too shallow for its grains, an approach missed.
+NOT_JUDGED = ("dem_too_shallow", "dem_approach_mismatch")
 
 
 def study_manifest(inclination_deg: float, solid_fraction: float, n_slits: int, b_over_dmax: float,
@@ -207,11 +210,18 @@ def flat(b: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float]:
     return float(coef[1] * span), float(math.sqrt(cov[1, 1]) * span)
 
 
-def claims_table(cases: pd.DataFrame, summary: pd.DataFrame) -> pd.DataFrame:
+def claims_table(cases: pd.DataFrame) -> pd.DataFrame:
     """The paper's findings, judged on the DEM (module docstring): the band drop and the
     critical spacing by the experiment's rules on the replicas (each a run, as repeated tests
-    would be), the flatness claims on the summary."""
+    would be), the flatness claims on their summary. Cases flagged ``NOT_JUDGED`` are left out."""
     rows = []
+    usable = ~cases["flags"].fillna("").astype(str).str.contains("|".join(NOT_JUDGED))
+    if not usable.any():
+        return pd.DataFrame([{"group": g, "claim": "all", "paper": "", "holds": "n/a",
+                              "dem": "no case fit to judge (every one flagged " + " or ".join(NOT_JUDGED) + ")"}
+                             for g in sorted(set(cases["group"]))], columns=list(CLAIMS_COLUMNS))
+    cases = cases[usable]
+    summary = summary_table(cases)
     bands = cv.alpha2_bands(cases.assign(run_id=cases["group"] + "-b" + cases["b_over_dmax"].map(str)
                                          + "-" + cases["replica"].map(str),
                                          alpha1_u=math.nan, alpha2_u=math.nan))
@@ -258,7 +268,7 @@ def write_study(out_dir: Path, cases: pd.DataFrame) -> tuple[pd.DataFrame, pd.Da
     out_dir.mkdir(parents=True, exist_ok=True)
     cases = cases.sort_values(["group", "b_over_dmax", "replica"], kind="stable").reset_index(drop=True)
     summary = summary_table(cases)
-    claims = claims_table(cases, summary)
+    claims = claims_table(cases)
     for name, table in ((SLITS_CSV, cases), (SLITS_SUMMARY_CSV, summary), (SLITS_CLAIMS_CSV, claims)):
         write_text_if_changed(out_dir / name, csv_text(table))
     return summary, claims

@@ -31,7 +31,7 @@ from pathlib import Path
 import pandas as pd
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE.parent / "replicate"))  # the generated campaign (not tests/: it has a dem/ of its own)
 
 QUANTITIES = ("p_peak_pa", "f_peak_n_per_m", "alpha1", "alpha2", "runup_m", "static_f_n_per_m")
 
@@ -56,7 +56,7 @@ def prepare(kind: str, root: Path, table: str, seed: int | None) -> tuple[Path, 
 
         write_example_campaign(camp)
     else:
-        from replicate.generated import write_generated_campaign
+        from generated import write_generated_campaign
 
         write_generated_campaign(camp, seed=seed if seed is not None else 11)
     with open(camp / "campaign.toml", "a") as f:

@@ -37,6 +37,12 @@ def test_scale_coarse_grains_by_the_cube_root():
     ({"release_height_m": 0.015}, "dem.release_height_m", "fewer than 2 grains"),
     ({"depth_station_x_m": 0.45}, "dem.depth_station_x_m", "between"),
     ({"colour": "red"}, "dem.colour", "unknown field"),
+    ({"approach": "dam break"}, "dem.approach", "one of 'inflow', 'release'"),
+    ({"approach": "inflow", "inlet_offset_m": 0.005}, "dem.inlet_offset_m", "more than one grain"),
+    ({"replicas": 2.5}, "dem.replicas", "integer"),
+    ({"replicas": 0}, "dem.replicas", ">= 1"),
+    ({"feed_s": 0}, "dem.feed_s", "> 0"),
+    ({"head_slope_deg": 95}, "dem.head_slope_deg", "<= 90"),
 ])
 def test_bad_values_name_the_file_and_the_field(table, field, words):
     with pytest.raises(InputError) as err:
