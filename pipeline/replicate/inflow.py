@@ -8,8 +8,9 @@ the station. The replicate imposes them, as DEM studies of flume impacts do (the
 matched to the measured approach flow; its impact response is then the prediction):
 
 * **Head**: the fed head's surface rises from the inlet at ``head_slope_deg`` (12 deg) to the
-  bed, over at most half the distance from the station to the barrier (so that the full depth
-  passes the station before the front reaches the barrier, as the depth rule assumes). A head
+  bed, over at most 0.8 of the distance from the station to the barrier (so that the full depth
+  passes the station before the front reaches the barrier, as the depth rule assumes; a head
+  capped at half that distance, 20° steep for the example's depths, ran 4 % fast). A head
   as steep as the records show (a step) collapses forward on leaving the inlet: in trials on
   20 deg the front then reached the barrier 11 % faster than fed (2 % with the 12 deg head;
   on 25 deg 0.7 %).
@@ -58,6 +59,8 @@ MIN_DEPTH_OVER_DMAX = 3.0
 ARRIVAL_FRACTION = 0.2
 #: The inlet feeds this much longer than the measured hydrograph, s (the impact's aftermath).
 FEED_TAIL_S = 0.15
+#: The fed head is at most this fraction of the station-to-barrier distance long.
+HEAD_REACH_FRACTION = 0.8
 #: Feed of a run without a depth record, s.
 FEED_CONSTANT_S = 0.3
 #: The replicate runs this long after the last fed grain reaches the barrier, s, at most (the

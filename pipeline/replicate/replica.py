@@ -145,7 +145,7 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
     feed = inflow.feed_seconds(approach, config.feed_s)
     x_barrier = float(manifest["barrier"]["x_m"])
     head = inflow.head_length(approach.depth_m, config.head_slope_deg,
-                              0.5 * (x_barrier - float(config.depth_station_x_m)))
+                              inflow.HEAD_REACH_FRACTION * (x_barrier - float(config.depth_station_x_m)))
     flow_s = min(config.duration_s, inflow.flow_seconds(approach, feed, head, x_barrier - inlet))
     total = inflow.TILE_SETTLE_MAX_S + flow_s
     tick = None if progress is None else (lambda t: progress(t, total))
