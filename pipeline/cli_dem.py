@@ -59,18 +59,21 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "dem",
         help="DEM replicate of each run -> /dem in each .h5, OUT/dem_results.csv, OUT/comparison.csv",
-        description="Build a DEM scene from each run's manifest (flume width and slope, release box "
-        "behind the gate, grains up to Dmax, the check-dam plate or slit-dam posts; [dem] table of "
-        "run.toml or campaign.toml for particle scale, material and duration), settle it, release it "
-        "at t = 0 and record virtual sensors matching the lab's (barrier pressure by sensor band, "
-        "basal normal stress, front, depth at the station, height at the face). The replicate is "
-        "reduced by the same rules as the experiment and stored as /dem in the run file; "
-        "OUT/dem_results.csv lists the replicates, OUT/comparison.csv sets experiment, DEM and the "
-        "analytical models (alpha_u of eq. 5 fitted on the replicates) side by side. Runs whose "
-        "inputs did not change are skipped; a run that fails is reported and the others go on. "
-        "See docs/dem_replicate.md.",
+        description="Replicate each run in the DEM: feed its measured approach flow (v, h, bulk "
+        "density from /reduced, the depth record at the station when h came from the video; a run "
+        "without video its [reduce] v and h) through an inlet just upstream of the depth station, at "
+        "the real grain size, against the run's check-dam plate or slit-dam posts; record virtual "
+        "sensors matching the lab's, reduce each replicate by the experiment's rules, check that its "
+        "v and h are the measured ones (5 %%, 10 %%) and set its P_peak, F'_peak, alpha1, alpha2, runup "
+        "and static load against the experiment with a verdict each, over [dem] replicas (3) for the "
+        "spread. Stored as /dem in the run file; OUT/dem_results.csv lists the replicates, "
+        "OUT/comparison.csv sets experiment, DEM and the analytical models side by side. The [dem] "
+        "table of run.toml or campaign.toml sets the slice, replicas, material and more "
+        "(approach = \"release\": the dam break from a release box). Runs whose inputs did not change "
+        "are skipped; a run that fails is reported and the others go on. See docs/dem_replicate.md.",
         epilog="Studies: `pipeline dem sweep --froude ... --B ... --out DIR` (steady-inflow runup "
-        "sweep, eq. 5 against the DEM) and `pipeline dem convergence --out DIR` (work-precision); "
+        "sweep, eq. 5 against the DEM), `pipeline dem convergence --out DIR` (work-precision) and "
+        "`pipeline dem slits --out DIR` (the slit-size study by DEM); "
         "see docs/dem_studies.md. Exit codes: 0 all good, 1 some run failed, 2 usage error.",
     )
     parser.add_argument("out", type=existing_dir, metavar="OUT", help="output folder of `pipeline ingest` / `reduce`")

@@ -1,13 +1,15 @@
-"""DEM replicate of each flume run (DESIGN.md section 7; docs/dem_replicate.md).
+"""DEM replicate of each flume run (docs/dem_replicate.md).
 
 Modules, in the order data flows through them:
 
 * :mod:`~pipeline.replicate.config`: the ``[dem]`` table: defaults, validation, resolution.
+* :mod:`~pipeline.replicate.inflow`: the run's measured approach flow, fed through an inlet.
 * :mod:`~pipeline.replicate.scene`: manifest + config -> ``dem.Scene`` + sensor layout (pure).
 * :mod:`~pipeline.replicate.sensors`: virtual sensors read from the live DEM state (numerics).
 * :mod:`~pipeline.replicate.replica`: settle, release, simulate (the picklable
   :func:`replicate_task`), and the replicate as a :class:`pipeline.run.Run` reduced by
   :func:`pipeline.reduce.reduction.reduce_run`.
+* :mod:`~pipeline.replicate.verdict`: replicas' mean and spread, the approach match, verdicts.
 * :mod:`~pipeline.replicate.store`: ``/dem`` in the run's HDF5 file, written atomically.
 * :mod:`~pipeline.replicate.stage`: ``pipeline dem OUT``: incremental, per-run isolation,
   ``OUT/dem_results.csv`` and ``OUT/comparison.csv``.

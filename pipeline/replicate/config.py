@@ -183,7 +183,7 @@ def dem_config(manifest: dict[str, Any], *, file: str | Callable[[str], str] = "
     Parameters
     ----------
     manifest : dict
-        The merged run manifest (DESIGN.md section 4) with its optional ``dem`` table.
+        The merged run manifest (README, "A campaign folder") with its optional ``dem`` table.
     file : str or callable
         How to name the manifest in messages, or a function of the field name (``"dem.scale"``)
         giving the file that set it (``campaign.toml`` for a campaign default).

@@ -1,17 +1,25 @@
-"""One run's DEM replicate: settle, release, simulate with virtual sensors, and turn the records
-into a :class:`pipeline.run.Run` of the same shape as an experiment, so that
-:func:`pipeline.reduce.reduction.reduce_run` reduces it exactly like one.
+"""One run's DEM replicate: build its scene (fed by the measured approach flow, or released from a
+box), simulate with virtual sensors, and turn the records into a :class:`pipeline.run.Run` of the
+same shape as an experiment, so that :func:`pipeline.reduce.reduction.reduce_run` reduces it
+exactly like one.
 
 * :func:`replicate_task` (``spec -> result``, both plain data: picklable for
   :func:`pipeline.scaleout.map_tasks`) runs the simulation; it opens no file.
   ``spec = {"run_id", "manifest", "config" (DemConfig.to_dict()), "pore_pressure_ratio"
-  (the run's measured u/sigma or None), "files" (optional: the file that set each ``dem.*``
-  field, for messages), "threads" (optional, default 1: runs go in parallel as tasks, not
+  (the run's measured u/sigma or None), "approach" (the measured approach flow,
+  :meth:`pipeline.replicate.inflow.ApproachFlow.to_dict`, for ``approach = "inflow"``), "files"
+  (optional: the file that set each ``dem.*`` field, for messages), "threads" (optional, default 1: runs go in parallel as tasks, not
   threads, and a shared two-core machine loses more than it gains from numba threads)}``.
 * :func:`replica_run` and :func:`reduce_replicate` build the replica Run and reduce it
   (numerics only); the stage (:mod:`pipeline.replicate.stage`) does the file I/O.
 
-The release (DESIGN.md section 7): the grains of :func:`pipeline.replicate.scene.build_scene`
+The inflow (``approach = "inflow"``, the default; :mod:`pipeline.replicate.inflow`): a tile of the
+replicate's grains settles (its time is ``settle_s``), the conveyor cut from it feeds the
+measured flow from t = 0, and the flow runs for what the measurement needs
+(:func:`pipeline.replicate.inflow.flow_seconds`, at most ``dem.duration_s``) or until the stop
+rule holds.
+
+The release (``approach = "release"``): the grains of :func:`pipeline.replicate.scene.build_scene`
 first settle behind the closed gate (plane x = 0) until their rms speed is below 2 % of
 sqrt(g Dmax) (at most ``SETTLE_MAX_S``); the settled packing is released at rest at t = 0, the
 gate removed (the DAQ trigger is t = 0 in the experiments too). The flow then runs for

@@ -5,7 +5,7 @@ a :class:`ReplicaScene` (a ``dem.Scene``, a :class:`SensorLayout` and a JSON-abl
 it runs nothing and opens no file. The replicate (:mod:`pipeline.replicate.replica`), the runup
 sweep and the convergence study build their scenes with it.
 
-Coordinates (DESIGN.md section 4, the manifest's): the bed is the plane z = 0, x runs along the
+Coordinates (the manifest's, README "A campaign folder"): the bed is the plane z = 0, x runs along the
 bed downstream from the gate (the manifest's ``barrier.x_m`` is the face's x), y across the
 channel (0..width), z normal to the bed; gravity is g (sin theta, 0, -cos theta).
 
@@ -258,7 +258,7 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
     Parameters
     ----------
     manifest : dict
-        The merged run manifest (DESIGN.md section 4).
+        The merged run manifest (README, "A campaign folder").
     config : DemConfig
         Resolved by :func:`pipeline.replicate.config.dem_config`.
     measured_pore_pressure_ratio : float, optional

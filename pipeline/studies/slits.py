@@ -210,6 +210,17 @@ def flat(b: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float]:
     return float(coef[1] * span), float(math.sqrt(cov[1, 1]) * span)
 
 
+def _flat_claim(b: np.ndarray, y: np.ndarray, u: np.ndarray) -> dict[str, str]:
+    """``dem`` and ``holds`` of a flatness claim over the given slit spacings."""
+    change, se = flat(b, y, u)
+    if not math.isfinite(change):
+        return {"dem": "too few spacings", "holds": "n/a"}
+    mean = float(np.nanmean(y))
+    return {"dem": f"{100 * change / mean:+.1f} ± {100 * se / mean:.1f} % over b/Dmax {b.min():g}-{b.max():g} "
+                   f"(mean {mean:.3g})",
+            "holds": "yes" if abs(change) <= cv.COVERAGE * se else "no"}
+
+
 def claims_table(cases: pd.DataFrame) -> pd.DataFrame:
     """The paper's findings, judged on the DEM (module docstring): the band drop and the
     critical spacing by the experiment's rules on the replicas (each a run, as repeated tests
@@ -229,22 +240,12 @@ def claims_table(cases: pd.DataFrame) -> pd.DataFrame:
         slits = part[part.barrier_type == "slit"]
         b = slits.b_over_dmax.to_numpy(float)
 
-        def judge(name: str, q: str, lo: float, hi: float) -> None:
+        for name, q, lo, hi in (("alpha1 unchanged by b/Dmax", "alpha1", -math.inf, math.inf),
+                                ("alpha2 flat up to b/Dmax 1.8", "alpha2", 0.0, cv.BAND_LOW_MAX),
+                                ("alpha2 flat from b/Dmax 3.6 on", "alpha2", cv.BAND_HIGH_MIN, math.inf)):
             sel = (b >= lo - 1e-9) & (b <= hi + 1e-9)
-            y, u = slits[q].to_numpy(float)[sel], slits[f"{q}_u"].to_numpy(float)[sel]
-            change, se = flat(b[sel], y, u)
-            if not math.isfinite(change):
-                rows.append({"group": group, "claim": name, "paper": "flat", "dem": "too few spacings", "holds": "n/a"})
-                return
-            mean = float(np.nanmean(y))
             rows.append({"group": group, "claim": name, "paper": "flat",
-                         "dem": f"{100 * change / mean:+.1f} ± {100 * se / mean:.1f} % over b/Dmax "
-                                f"{b[sel].min():g}-{b[sel].max():g} (mean {mean:.3g})",
-                         "holds": "yes" if abs(change) <= cv.COVERAGE * se else "no"})
-
-        judge("alpha1 unchanged by b/Dmax", "alpha1", -math.inf, math.inf)
-        judge("alpha2 flat up to b/Dmax 1.8", "alpha2", 0.0, cv.BAND_LOW_MAX)
-        judge("alpha2 flat from b/Dmax 3.6 on", "alpha2", cv.BAND_HIGH_MIN, math.inf)
+                         **_flat_claim(b[sel], slits[q].to_numpy(float)[sel], slits[f"{q}_u"].to_numpy(float)[sel])})
         for row in bands[bands.group == group].itertuples(index=False):
             paper = cv.paper_drop_range(float(row.solid_fraction))
             drop, u = row.drop_low_to_high, row.drop_low_to_high_u

@@ -99,10 +99,9 @@ def report(out: Path, wall: float) -> None:
 def cost(args) -> None:
     import json
 
-    from pipeline.replicate.replica import replicate
+    from pipeline.replicate.replica import replicate, replicate_task
     from pipeline.replicate.stage import replica_spec, run_spec
     from pipeline.scaleout import map_tasks
-    from pipeline.replicate.replica import replicate_task
 
     with tempfile.TemporaryDirectory() as tmp:
         table = dem_table(args.width, 1, args.dem)
@@ -126,7 +125,7 @@ def cost(args) -> None:
         specs = [replica_spec(run_spec(out / "runs" / f"{args.run}.h5")[0], k) for k in range(2)]
         start = time.perf_counter()
         done = []
-        map_tasks(replicate_task, specs, labels=["a", "b"], workers=2, on_done=lambda i, l, r: done.append(r))
+        map_tasks(replicate_task, specs, labels=["a", "b"], workers=2, on_done=lambda i, label, r: done.append(r))
         two = time.perf_counter() - start
         print(f"COST {args.run} 2 replicas on 2 workers: {two:.1f} s wall ({two / 2:.1f} s per replicate; "
               f"1 core: {one:.1f} s; ratio {one / (two / 2):.2f})")

@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from replicate.support import manifest
 
 import dem
 from pipeline.replicate import inflow, verdict
 from pipeline.replicate.config import dem_config
 from pipeline.replicate.replica import reduce_replicate, replicate
 from pipeline.replicate.sensors import surface_height
-from replicate.support import manifest
 
 
 def station_record(t):
