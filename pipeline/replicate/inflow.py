@@ -36,6 +36,13 @@ matched to the measured approach flow; its impact response is then the predictio
   leaves the inlet at v reaches the barrier at v. The basal pore-pressure ratio of a wet run
   is not needed: it is what let the lab's flow reach v, which the inlet imposes.
 
+* **Correction**: the DEM's v and h are read by the experiment's video rules at the end of the
+  run; when v is off by more than 2.5 % or h by more than 5 % (half the acceptance tolerances),
+  the fed v and h are scaled by measured / DEM (at most by a factor 1.25) and the flow is run
+  once more from the same packing (flag ``dem_feed_corrected``; the fed values are stored):
+  the reach's small acceleration or deceleration (the bed is tan(theta) for a sliding or
+  rolling layer, but a sheared one is neither) is compensated at the inlet.
+
 Limits: the flow is fed at one velocity (the measured frontal velocity) over its whole depth;
 the reach from the inlet to the barrier is short (the default inlet is 0.05 m upstream of the
 station), so the replicate reproduces the measured approach, not the flow's development down
@@ -59,6 +66,13 @@ MIN_DEPTH_OVER_DMAX = 3.0
 ARRIVAL_FRACTION = 0.2
 #: The inlet feeds this much longer than the measured hydrograph, s (the impact's aftermath).
 FEED_TAIL_S = 0.15
+#: Passes that correct the feed when the DEM's v or h is off (each a full re-run of the flow) ...
+MAX_CORRECTIONS = 1
+#: ... made when v is off by more than this fraction or h by more than twice it (half the
+#: acceptance tolerances of 5 % and 10 %, so that the corrected replicate lands well inside) ...
+CORRECT_ABOVE = 0.025
+#: ... and never by more than this factor (also the tile's depth reserve).
+MAX_CORRECTION = 1.25
 #: The fed head is at most this fraction of the station-to-barrier distance long.
 HEAD_REACH_FRACTION = 0.8
 #: Feed of a run without a depth record, s.
@@ -136,6 +150,24 @@ def hydrograph(t_s: np.ndarray, depth_m: np.ndarray, depth: float,
     k0, k1 = int(arrived[0]), int(arrived[-1]) + 1
     rel = np.clip(filtered[k0:k1] / depth, 0.0, 1.0)
     return tuple(float(v) for v in t_s[k0:k1] - t_s[k0]), tuple(float(v) for v in rel)
+
+
+def corrected(target: ApproachFlow, fed: ApproachFlow, v_m_s: float, h_m: float) -> ApproachFlow | None:
+    """The feed for the next pass when the DEM read (v, h) off the target, else None (module
+    docstring): the fed v and h scaled by target / DEM, each within a factor ``MAX_CORRECTION``
+    of the target."""
+    if not (v_m_s > 0 and h_m > 0):
+        return None
+    dv, dh = v_m_s / target.velocity_m_s - 1.0, h_m / target.depth_m - 1.0
+    if abs(dv) <= CORRECT_ABOVE and abs(dh) <= 2 * CORRECT_ABOVE:
+        return None
+
+    def bounded(value: float, reference: float) -> float:
+        return min(max(value, reference / MAX_CORRECTION), reference * MAX_CORRECTION)
+
+    return ApproachFlow(bounded(fed.velocity_m_s * target.velocity_m_s / v_m_s, target.velocity_m_s),
+                        bounded(fed.depth_m * target.depth_m / h_m, target.depth_m),
+                        target.bulk_density_kg_m3, target.hydrograph_t_s, target.hydrograph_depth, target.source)
 
 
 def uniform_bed_friction(inclination_deg: float) -> float:

@@ -138,10 +138,18 @@ def _released_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaS
     return replica, settle_s
 
 
-def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaScene, float]:
-    """The scene fed by the run's approach flow (:mod:`pipeline.replicate.inflow`); and the time
-    its conveyor's packing took to settle."""
-    approach = inflow.ApproachFlow.from_dict(spec["approach"])
+def _inflow_plan(approach: inflow.ApproachFlow, manifest, config) -> tuple[float, float, float, float]:
+    """(inlet x, feed, head length, flow time) of a fed replicate, m and s."""
+    inlet = float(config.depth_station_x_m) - config.inlet_offset_m
+    feed = inflow.feed_seconds(approach, config.feed_s)
+    x_barrier = float(manifest["barrier"]["x_m"])
+    head = inflow.head_length(approach.depth_m, config.head_slope_deg,
+                              inflow.HEAD_REACH_FRACTION * (x_barrier - float(config.depth_station_x_m)))
+    return inlet, feed, head, min(config.duration_s, inflow.flow_seconds(approach, feed, head, x_barrier - inlet))
+
+
+def _inflow_tile(approach: inflow.ApproachFlow, manifest, config, threads, progress):
+    """The settled tile of the conveyor (deep enough for a corrected feed) and its settling time."""
     material = manifest["material"]
     d_eff = replicate_d_max(material["d_max_m"], config.scale)
     width = float(config.width_m)
@@ -149,35 +157,71 @@ def _inflow_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaSce
     grains = dem.Material(density=float(material["solid_density_kg_m3"]), youngs_modulus=config.youngs_modulus_pa,
                           poisson_ratio=config.poisson_ratio, restitution=config.restitution,
                           friction=config.friction, contact="hertz", rolling_friction=config.rolling_friction)
-    inlet = float(config.depth_station_x_m) - config.inlet_offset_m
-    feed = inflow.feed_seconds(approach, config.feed_s)
-    x_barrier = float(manifest["barrier"]["x_m"])
-    head = inflow.head_length(approach.depth_m, config.head_slope_deg,
-                              inflow.HEAD_REACH_FRACTION * (x_barrier - float(config.depth_station_x_m)))
-    flow_s = min(config.duration_s, inflow.flow_seconds(approach, feed, head, x_barrier - inlet))
-    total = inflow.TILE_SETTLE_MAX_S + flow_s
-    tick = None if progress is None else (lambda t: progress(t, total))
-    settle_start = [0.0]
+    total = inflow.TILE_SETTLE_MAX_S + _inflow_plan(approach, manifest, config)[3]
+    settled = [0.0]
 
     def settling(t: float) -> None:
-        settle_start[0] = t
-        if tick:
-            tick(t)
+        settled[0] = t
+        if progress is not None:
+            progress(t, total)
 
-    tile = inflow.settle_tile(grains, d_eff, config.d_min_ratio, width, periodic, approach.depth_m,
-                              config.seed, threads=threads, progress=settling)
-    x, radius, phi = inflow.conveyor(tile, approach, inlet, feed, width, d_eff, head)
+    tile = inflow.settle_tile(grains, d_eff, config.d_min_ratio, width, periodic,
+                              inflow.MAX_CORRECTION * approach.depth_m, config.seed, threads=threads,
+                              progress=settling)
+    return tile, settled[0]
+
+
+def _inflow_scene(target: inflow.ApproachFlow, fed: inflow.ApproachFlow, tile, manifest, config) -> ReplicaScene:
+    """The scene fed with ``fed`` (the measured approach flow ``target``, or its correction)."""
+    d_eff = replicate_d_max(manifest["material"]["d_max_m"], config.scale)
+    inlet, feed, head, flow_s = _inflow_plan(fed, manifest, config)
+    x, radius, phi = inflow.conveyor(tile, fed, inlet, feed, float(config.width_m), d_eff, head)
     bed = inflow.uniform_bed_friction(float(manifest["flume"]["inclination_deg"]))
-    grains_in = InflowGrains(x, radius, approach.velocity_m_s, inlet, approach.bulk_density_kg_m3 / phi, bed)
-    replica = build_scene(manifest, config, inflow=grains_in)
+    density = target.bulk_density_kg_m3 / phi
+    replica = build_scene(manifest, config, inflow=InflowGrains(x, radius, fed.velocity_m_s, inlet, density, bed))
     replica.geometry.update(
-        approach=approach.to_dict(),
-        inlet_x_m=inlet, feed_s=feed, head_m=head, conveyor_solid_fraction=phi,
-        grain_density_kg_m3=approach.bulk_density_kg_m3 / phi, tile_grains=int(len(tile[1])),
-        depth_over_dmax=approach.depth_m / d_eff, flow_s=flow_s)
-    if approach.depth_m < inflow.MIN_DEPTH_OVER_DMAX * d_eff:
+        approach=target.to_dict(), fed_velocity_m_s=fed.velocity_m_s, fed_depth_m=fed.depth_m,
+        inlet_x_m=inlet, feed_s=feed, head_m=head, conveyor_solid_fraction=phi, grain_density_kg_m3=density,
+        tile_grains=int(len(tile[1])), depth_over_dmax=target.depth_m / d_eff, flow_s=flow_s)
+    if target.depth_m < inflow.MIN_DEPTH_OVER_DMAX * d_eff:
         replica.flags.append("dem_too_shallow")
-    return replica, settle_start[0]
+    return replica
+
+
+def _simulate(spec, replica: ReplicaScene, config, threads, progress, offset_s: float):
+    """Run a built replicate with its virtual sensors: (dem result, sensors, record dt, snapshots)."""
+    scene, layout = replica.scene, replica.layout
+    flow_s = float(replica.geometry.get("flow_s", config.duration_s))
+    flow_progress = None if progress is None else (lambda t: progress(offset_s + t, offset_s + flow_s))
+    record_dt, snapshots, dt = sampling(replica, config)
+    sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=flow_progress)
+    duration = record_dt * math.ceil(flow_s / record_dt - 1e-9)
+    try:
+        result = dem.simulate(scene, duration, dt=dt, record_every=record_dt / snapshots, record=(),
+                              monitor=sensors, threads=threads)
+    except dem.BlowUpError as exc:
+        if "overlap" not in str(exc):
+            raise
+        field = "dem.youngs_modulus_pa"
+        where = spec.get("files", {}).get(field, f"{spec['run_id']}/run.toml")
+        e_star = config.youngs_modulus_pa / (2.0 * (1.0 - config.poisson_ratio**2))
+        rho = float(scene.material.density)
+        v_limit = math.sqrt(MAX_OVERLAP ** 2.5 * 12.0 * e_star / (15.0 * math.pi * rho))
+        raise ReplicateError(
+            f"{where}: {field}: {exc}. The grains are too soft for this flow's impact speeds: a grain "
+            "hitting a wall at v overlaps it by (15 pi rho v^2 / (12 E*))^(2/5) of its radius "
+            f"(Hertz, E* = E / (2 (1 - nu^2))), the stop limit at v = {v_limit:.2g} m/s with "
+            f"E = {config.youngs_modulus_pa:.3g} Pa; raise dem.youngs_modulus_pa (x5 raises that speed "
+            "x2.2)") from None
+    return result, sensors, record_dt, snapshots
+
+
+def _approach_read(sensors: VirtualSensors, layout) -> tuple[float, float]:
+    """The DEM's v and h by the video rules (as :func:`replica_run` reads them)."""
+    rows = sensors.rows
+    m = measure(np.asarray(rows["t_s"]), np.asarray(rows["front_x_m"]), np.asarray(rows["depth_station_m"]),
+                np.asarray(rows["face_height_m"]), x_barrier=layout.barrier_x_m, cell_m=layout.height_cell_m)
+    return float(m.velocity_m_s), float(m.depth_m)
 
 
 def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | None = None) -> dict[str, Any]:
@@ -206,32 +250,24 @@ def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | N
     start = time.perf_counter()
     manifest, config = spec["manifest"], DemConfig.from_dict(spec["config"])
     threads = int(spec.get("threads") or 1)
-    prepare = _inflow_scene if config.inflow else _released_scene
-    replica, settle_s = prepare(spec, manifest, config, threads, progress)
+    corrections = 0
+    if not config.inflow:
+        replica, settle_s = _released_scene(spec, manifest, config, threads, progress)
+        result, sensors, record_dt, snapshots = _simulate(spec, replica, config, threads, progress, settle_s)
+    else:
+        target = inflow.ApproachFlow.from_dict(spec["approach"])
+        tile, settle_s = _inflow_tile(target, manifest, config, threads, progress)
+        fed, offset = target, settle_s
+        while True:
+            replica = _inflow_scene(target, fed, tile, manifest, config)
+            result, sensors, record_dt, snapshots = _simulate(spec, replica, config, threads, progress, offset)
+            v, h = _approach_read(sensors, replica.layout)
+            fed_next = inflow.corrected(target, fed, v, h)
+            if fed_next is None or corrections >= inflow.MAX_CORRECTIONS:
+                break
+            fed, corrections, offset = fed_next, corrections + 1, offset + float(result.t[-1])
+        replica.geometry["corrections"] = corrections
     scene, layout = replica.scene, replica.layout
-    flow_s = float(replica.geometry.get("flow_s", config.duration_s))
-    flow_progress = None if progress is None else (lambda t, _s=settle_s, _d=flow_s: progress(_s + t, _s + _d))
-
-    record_dt, snapshots, dt = sampling(replica, config)
-    sensors = VirtualSensors(layout, scene.material, record_dt, G_M_S2, snapshots=snapshots, progress=flow_progress)
-    duration = record_dt * math.ceil(flow_s / record_dt - 1e-9)
-    try:
-        result = dem.simulate(scene, duration, dt=dt, record_every=record_dt / snapshots, record=(),
-                              monitor=sensors, threads=threads)
-    except dem.BlowUpError as exc:
-        if "overlap" not in str(exc):
-            raise
-        field = "dem.youngs_modulus_pa"
-        where = spec.get("files", {}).get(field, f"{spec['run_id']}/run.toml")
-        e_star = config.youngs_modulus_pa / (2.0 * (1.0 - config.poisson_ratio**2))
-        rho = float(manifest["material"]["solid_density_kg_m3"])
-        v_limit = math.sqrt(MAX_OVERLAP ** 2.5 * 12.0 * e_star / (15.0 * math.pi * rho))
-        raise ReplicateError(
-            f"{where}: {field}: {exc}. The grains are too soft for this flow's impact speeds: a grain "
-            "hitting a wall at v overlaps it by (15 pi rho v^2 / (12 E*))^(2/5) of its radius "
-            f"(Hertz, E* = E / (2 (1 - nu^2))), the stop limit at v = {v_limit:.2g} m/s with "
-            f"E = {config.youngs_modulus_pa:.3g} Pa; raise dem.youngs_modulus_pa (x5 raises that speed "
-            "x2.2)") from None
     arrays = sensors.arrays()
     # wall forces: the snapshots' interval means, averaged over each record interval
     walls = result.wall_forces
@@ -243,6 +279,8 @@ def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | N
     arrays["final_x_m"] = sensors.final_x
     arrays["radius_m"] = scene.radius.copy()
     flags = list(replica.flags)
+    if corrections:
+        flags.append("dem_feed_corrected")
     if result.stopped_early:
         flags.append("dem_stopped_early")
     return {
