@@ -85,3 +85,15 @@ def test_a_small_steady_replicate_reproduces_the_imposed_v_and_h():
     assert match["ok"], match
     assert result["geometry"]["bed_friction"] == pytest.approx(math.tan(math.radians(28.0)))
     assert "dem_too_shallow" not in result["flags"]
+
+
+def test_the_feed_is_corrected_by_measured_over_dem_when_off_by_more_than_half_the_tolerance():
+    target = inflow.ApproachFlow(2.0, 0.04, 1700.0)
+    assert inflow.corrected(target, target, 2.04, 0.041) is None  # +2 %, +2.5 %: inside
+    fed = inflow.corrected(target, target, 2.16, 0.04)  # 8 % fast: feed slower
+    assert fed.velocity_m_s == pytest.approx(2.0 * 2.0 / 2.16) and fed.depth_m == pytest.approx(0.04)
+    again = inflow.corrected(target, fed, 2.0 * 1.03, 0.036)  # from a corrected feed: relative to it
+    assert again.velocity_m_s == pytest.approx(fed.velocity_m_s / 1.03)
+    assert again.depth_m == pytest.approx(0.04 * 0.04 / 0.036)
+    assert inflow.corrected(target, target, 4.0, 0.04).velocity_m_s == pytest.approx(2.0 / 1.25)  # bounded
+    assert inflow.corrected(target, target, float("nan"), 0.04) is None  # nothing to correct by
