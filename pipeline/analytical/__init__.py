@@ -1,4 +1,4 @@
-"""Analytical runup and load models (reference paper, eq. 5; DESIGN section 6). Pure numpy.
+"""Analytical runup and load models (reference paper, eq. 5; definitions: README, "Analytical models"). Pure numpy.
 
 * :mod:`~pipeline.analytical.momentum`: the momentum approach for slit dams (eq. 5), its
   admissibility, Froude limit and shock speed; B = 0 is Faug's (2015) check-dam jump.

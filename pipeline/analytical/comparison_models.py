@@ -1,4 +1,4 @@
-"""Comparison models for the runup and the load on a dam (DESIGN section 6). Pure numpy.
+"""Comparison models for the runup and the load on a dam (README, "Analytical models"). Pure numpy.
 
 * Point-mass (energy) runup: a particle at speed v climbs v^2/(2g) above the flow surface,
   H = runup/h = 1 + Fr^2/2. Compared with the face runup ratio (``runup_ratio``).
@@ -6,7 +6,7 @@
   H = h1/h0 = (sqrt(1 + 8 Fr^2/k) - 1)/2. Compared with the shock-depth ratio, as eq. 5 is.
 * Hydrodynamic + hydrostatic load per unit width:
   F' = alpha rho v^2 h + (k/2) rho g h^2 cos(theta), so the coefficient alpha2 = F'/(rho v^2 h)
-  predicted by it is alpha + k/(2 Fr^2) with Fr^2 = v^2/(g h cos theta) (DESIGN section 6).
+  predicted by it is alpha + k/(2 Fr^2) with Fr^2 = v^2/(g h cos theta) (README, "Analytical models").
 
 The Froude numbers here are those of the results table, Fr = v / sqrt(g h cos theta).
 """
@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.physics import G_M_S2
+
 __all__ = ["GRAVITY_M_S2", "energy_runup", "jump_runup", "load_model_alpha2", "load_model_force"]
 
-#: Gravitational acceleration, m/s^2 (DESIGN section 6).
-GRAVITY_M_S2 = 9.81
+#: Gravitational acceleration, m/s^2 (the one value of pipeline.physics).
+GRAVITY_M_S2 = G_M_S2
 
 
 def _out(value) -> float | np.ndarray:
@@ -26,7 +28,7 @@ def _out(value) -> float | np.ndarray:
 
 
 def energy_runup(froude):
-    """Point-mass (energy) runup ratio H = 1 + Fr^2/2 (DESIGN section 6).
+    """Point-mass (energy) runup ratio H = 1 + Fr^2/2 (README, "Analytical models").
 
     Parameters
     ----------
@@ -43,7 +45,7 @@ def energy_runup(froude):
 
 
 def jump_runup(froude, k=1.0):
-    """Hydraulic-jump depth ratio H = (sqrt(1 + 8 Fr^2/k) - 1)/2 (Bélanger; DESIGN section 6).
+    """Hydraulic-jump depth ratio H = (sqrt(1 + 8 Fr^2/k) - 1)/2 (Bélanger; definitions: README, "Analytical models").
 
     Parameters
     ----------
@@ -67,7 +69,7 @@ def jump_runup(froude, k=1.0):
 def load_model_force(density_kg_m3, velocity_m_s, depth_m, alpha, k=1.0, inclination_deg=0.0):
     """Hydrodynamic + hydrostatic force per unit width F' = alpha rho v^2 h + (k/2) rho g h^2 cos(theta).
 
-    DESIGN section 6.
+    README, "Analytical models".
 
     Parameters
     ----------
@@ -97,7 +99,7 @@ def load_model_alpha2(froude, alpha, k=1.0):
     """alpha2 = F'/(rho v^2 h) predicted by the load model: alpha + k/(2 Fr^2).
 
     From F' = alpha rho v^2 h + (k/2) rho g h^2 cos(theta) with Fr^2 = v^2/(g h cos theta)
-    (DESIGN section 6). The comparison table takes alpha = the run's measured alpha1.
+    (README, "Analytical models"). The comparison table takes alpha = the run's measured alpha1.
 
     Parameters
     ----------

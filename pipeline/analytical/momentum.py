@@ -1,4 +1,4 @@
-r"""Momentum approach for the runup against a slit dam (reference paper, eqs. 1-5; DESIGN section 6).
+r"""Momentum approach for the runup against a slit dam (reference paper, eqs. 1-5; definitions: README, "Analytical models").
 
 Derivation of eq. 5
 -------------------
@@ -44,7 +44,7 @@ Roots and admissibility
 -----------------------
 For F > 0 and Ba != 1: G(0) = r > 0, G(1) = -rF(1 - Ba)^2 < 0 and G(-inf) = -inf, so the
 cubic has three real roots, one negative, one in (0, 1) and exactly one A > 1: the largest.
-A shock travelling upstream needs A > 1 and A B a < 1 (then sigma > 0; DESIGN section 6).
+A shock travelling upstream needs A > 1 and A B a < 1 (then sigma > 0; definitions: README, "Analytical models").
 Since G < 0 on (1, A+) and G > 0 beyond, A+ < A* = 1/(Ba) iff G(A*) > 0, and
 G(A*) = (1 - Ba) A* [A*^2 - r - rF(1 - a)], so the model has a solution iff
 
@@ -68,7 +68,7 @@ Fr^2 = (k/2)(H - 1)^2 (H + 1)/H for r = 1; as Fr -> 0, A -> max(1, sqrt(r)), so 
 r = 1 (H - 1 ~ Fr (1 - Ba)/sqrt(k)). At Fr = 0 the functions return that limit.
 
 The model is written for a horizontal channel; the pipeline feeds it the results' Froude
-number Fr = v / sqrt(g h cos theta) (DESIGN section 6).
+number Fr = v / sqrt(g h cos theta) (README, "Analytical models").
 
 References: the reference paper (``../shared/reference/impact-dynamics-slit-dam.txt``), eqs. 1-5;
 T. Faug (2015), Depth-averaged analytic solutions for free-surface granular flows impacting
@@ -249,7 +249,7 @@ def momentum_runup(froude, B, alpha_u, k=1.0, density_ratio=1.0):
     """Depth ratio H = h1/h0 behind the upstream shock at a slit dam (paper, eq. 5).
 
     h1 is the plateau depth behind the reflected shock (at a station upstream of the dam), not
-    the runup at the face (DESIGN section 6). Broadcasts over all arguments.
+    the runup at the face (README, "Analytical models"). Broadcasts over all arguments.
 
     Parameters
     ----------

@@ -3,7 +3,7 @@
 The builders take and return pandas DataFrames and do no I/O; :func:`read_results` and
 :func:`write_comparison_csv` are the I/O, apart.
 
-``comparison.csv`` (one row per run of ``results.csv``; definitions, DESIGN section 6)
+``comparison.csv`` (one row per run of ``results.csv``; definitions: README, "Analytical models")
 -------------------------------------------------------------------------------------
 Every relative deviation is (model - measured)/measured, signed; it is NaN (empty in the
 CSV) where the measured value or the model is missing, NaN or has no solution.
@@ -201,7 +201,7 @@ def comparison_table(results: pd.DataFrame, alpha_u: float, k: float = 1.0,
     Parameters
     ----------
     results : pandas.DataFrame
-        ``results.csv`` (DESIGN section 5) with ``shock_depth_ratio``; missing columns give
+        ``results.csv`` (README, "Reduction") with ``shock_depth_ratio``; missing columns give
         NaN measurements and deviations, not an error.
     alpha_u : float, dimensionless
         Outflow velocity ratio of eq. 5 (typically fitted, :func:`fit_alpha_u`).

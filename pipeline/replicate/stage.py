@@ -413,8 +413,7 @@ def _extras(attrs: dict[str, Any]) -> dict[str, Any]:
 
 def _replica_means(reduced: dict[str, Any], attrs: dict[str, Any]) -> dict[str, Any]:
     """The stored replica's results row with the replicas' means of the averaged quantities."""
-    means = (attrs.get("replicas") or {}).get("mean") or {}
-    return {**reduced, **{k: v for k, v in means.items() if k in reduced or v is not None}}
+    return {**reduced, **((attrs.get("replicas") or {}).get("mean") or {})}
 
 
 def collect_dem_results(out_dir: Path) -> pd.DataFrame:
