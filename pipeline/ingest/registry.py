@@ -2,6 +2,9 @@
 
 Each reader module offers ``SUFFIXES``, ``is_<fmt>(path) -> bool`` (a cheap sniff of the
 content) and ``read(path, spec) -> RawLog``; this module is the only place that knows them all.
+
+It also holds the limits every reader applies to the time base a file states
+(:func:`check_time_base`), so that the three formats agree on what a usable time axis is.
 """
 from __future__ import annotations
 
@@ -10,8 +13,19 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import numpy as np
+
 from pipeline.errors import InputError
 from pipeline.run import RawLog
+
+#: Shortest sampling interval a log may state, s: 1 ns, a thousand times faster than any DAQ
+#: of a flume test; a smaller value is a corrupt header, and would make later stages allocate
+#: windows of astronomically many samples.
+MIN_SAMPLE_INTERVAL_S = 1e-9
+#: Largest sample time (absolute value) a log may state, s. At 1e7 s (116 days) float64 still
+#: resolves 2 ns; beyond it a fast log's sample times lose their resolution, and no flume test
+#: is recorded for that long: such a time is a corrupt header or property.
+MAX_TIME_S = 1e7
 
 
 @dataclass(frozen=True)
@@ -64,3 +78,25 @@ def read_log(path: Path, spec: LogSpec | None = None) -> RawLog:
     if not path.is_file():
         raise InputError(path, f"{spec.field}.file", "file not found")
     return reader_for(path, spec).read(path, spec)
+
+
+def check_time_base(path: Path, dt_field: str, t0_field: str, *, dt_s: float, t0_s: float,
+                    n: int, where: str = "") -> None:
+    """Raise :class:`InputError` unless ``t = t0_s + dt_s * k`` (k < n) is a usable time axis:
+    ``dt_s`` finite and at least :data:`MIN_SAMPLE_INTERVAL_S`, every time finite and within
+    :data:`MAX_TIME_S`. The fields name the header key or property each value came from;
+    ``where`` adds context (a channel, a header line) to the message."""
+    where = f" ({where})" if where else ""
+    if not (np.isfinite(dt_s) and dt_s > 0):
+        raise InputError(path, dt_field, f"sampling interval must be a positive number, got "
+                                         f"{dt_s!r} s{where}")
+    if dt_s < MIN_SAMPLE_INTERVAL_S:
+        raise InputError(path, dt_field, f"sampling interval {dt_s!r} s is below "
+                                         f"{MIN_SAMPLE_INTERVAL_S:g} s, faster than any DAQ{where}")
+    if not (np.isfinite(t0_s) and abs(t0_s) <= MAX_TIME_S):
+        raise InputError(path, t0_field, f"start time {t0_s!r} s is not a finite number within "
+                                         f"+-{MAX_TIME_S:g} s{where}")
+    end = t0_s + dt_s * max(n - 1, 0)
+    if abs(end) > MAX_TIME_S:
+        raise InputError(path, dt_field, f"{n} samples of {dt_s!r} s from {t0_s!r} s end at "
+                                         f"{end:g} s, beyond +-{MAX_TIME_S:g} s{where}")

@@ -15,6 +15,12 @@ npTDMS documentation, https://nptdms.readthedocs.io):
   the LabVIEW epoch 1904-01-01T00:00:00 means "no absolute time" (relative waveforms). The
   log's ``start_time`` is the earliest absolute ``wf_start_time``; a channel that starts later
   has the difference added to its ``t0_s`` (it is 0 when they all agree, the usual case).
+- The waveform properties are checked for type and range, since any writer may set them
+  (npTDMS writes a property of whatever type it is given): ``wf_increment`` and
+  ``wf_start_offset`` must be numbers (not booleans, strings or timestamps), ``wf_start_time``
+  a timestamp after the LabVIEW epoch and before :data:`_LATEST_START`; the resulting time
+  axis must pass :func:`pipeline.ingest.registry.check_time_base` (finite, an interval of at
+  least 1 ns, times within 1e7 s). Anything else is an error naming the channel and property.
 - Segments: each starts with a 28-byte lead-in: tag ``TDSm``, ToC mask (little-endian int32),
   version (int32), next-segment offset and raw-data offset (uint64 each, both counted from the
   end of the lead-in; big-endian when the ToC has ``kTocBigEndian``, 1 << 6). The lead-ins are
@@ -31,6 +37,7 @@ npTDMS documentation, https://nptdms.readthedocs.io):
 from __future__ import annotations
 
 import logging
+import numbers
 import struct
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -42,7 +49,7 @@ import nptdms.log
 import numpy as np
 
 from pipeline.errors import InputError
-from pipeline.ingest.registry import LogSpec
+from pipeline.ingest.registry import LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".tdms",)
@@ -53,6 +60,9 @@ _TOC_BIG_ENDIAN = 1 << 6
 _LENGTH_NOT_WRITTEN = 0xFFFFFFFFFFFFFFFF
 #: LabVIEW's timestamp zero; a waveform starting there has no absolute start time.
 _LABVIEW_EPOCH = np.datetime64("1904-01-01T00:00:00", "us")
+#: Latest ``wf_start_time`` taken as a real start: a later one is a corrupt property (and
+#: years beyond 9999 do not even fit a Python datetime).
+_LATEST_START = np.datetime64("2200-01-01T00:00:00", "us")
 
 
 def is_tdms(path: Path) -> bool:
@@ -84,7 +94,7 @@ def read(path: Path, spec: LogSpec) -> RawLog:
     tdms_file, warnings = _read_with_nptdms(path)
     n_segments, truncated = walk_lead_ins(path)
     channels, skipped = _numeric_channels(tdms_file)
-    start_time = _log_start_time(tdms_file)
+    start_time = _log_start_time(path, tdms_file)
     header: dict[str, Any] = {
         "properties": _jsonable_properties(tdms_file.properties),
         "groups": {g.name: _jsonable_properties(g.properties) for g in tdms_file.groups()},
@@ -202,46 +212,80 @@ def _numeric_channels(tdms_file: nptdms.TdmsFile) -> tuple[list, list[str]]:
 def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel,
                  start_time: datetime | None, truncated: dict | None) -> RawChannel:
     properties = channel.properties
-    dt = properties.get("wf_increment")
-    if dt is None:
+    if properties.get("wf_increment") is None:
         # DAQmx logging may write the waveform properties in a last, metadata-only segment
         lost = (f"; the file is truncated at byte {truncated['file_bytes']}, and the property "
                 "may have been in the lost part") if truncated else ""
         raise InputError(path, f"{name}.wf_increment",
                          f"missing: the channel has no time base (wf_increment, s){lost}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError(path, f"{name}.wf_increment",
-                         f"sampling interval must be positive, got {float(dt)!r} s")
-    t0 = float(properties.get("wf_start_offset", 0.0))
-    channel_start = _absolute_time(properties.get("wf_start_time"))
+    dt = _number_property(path, name, properties, "wf_increment")
+    t0 = _number_property(path, name, properties, "wf_start_offset", 0.0)
+    channel_start = _absolute_time(path, name, properties.get("wf_start_time"))
+    late = 0.0  # how much later than the log this channel starts, s
     if start_time is not None and channel_start is not None:
-        t0 += (channel_start - start_time).total_seconds()
+        late = (channel_start - start_time).total_seconds()
+    values = np.asarray(channel.data, dtype=np.float64)
+    where = f"the channel starts {late:g} s after the log's wf_start_time" if late else ""
+    check_time_base(path, f"{name}.wf_increment", f"{name}.wf_start_offset", dt_s=dt,
+                    t0_s=t0 + late, n=len(values), where=where)
+    t0 += late
     return RawChannel(
         name=name,
-        values=np.asarray(channel.data, dtype=np.float64),
+        values=values,
         unit=str(properties.get("unit_string", "")),
         properties={"group": channel.group_name, "channel": channel.name,
                     **_jsonable_properties(properties)},
-        dt_s=float(dt),
+        dt_s=dt,
         t0_s=t0,
     )
 
 
-def _log_start_time(tdms_file: nptdms.TdmsFile) -> datetime | None:
+def _number_property(path: Path, name: str, properties: dict, key: str,
+                     default: float | None = None) -> float:
+    """A numeric property as a float: :class:`InputError` for any other type."""
+    value = properties.get(key, default)
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise InputError(path, f"{name}.{key}", f"must be a number of seconds, got "
+                                                f"{_type_name(value)} {_jsonable(value)!r}")
+    return float(value)
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, np.datetime64):
+        return "a timestamp"
+    if isinstance(value, str | bytes):
+        return "a string"
+    if isinstance(value, bool | np.bool_):
+        return "a boolean"
+    return f"a {type(value).__name__}"
+
+
+def _log_start_time(path: Path, tdms_file: nptdms.TdmsFile) -> datetime | None:
     """The earliest absolute ``wf_start_time`` of the channels, or None."""
-    starts = [_absolute_time(channel.properties.get("wf_start_time"))
+    starts = [_absolute_time(path, f"{group.name}/{channel.name}",
+                             channel.properties.get("wf_start_time"))
               for group in tdms_file.groups() for channel in group.channels()]
     starts = [start for start in starts if start is not None]
     return min(starts) if starts else None
 
 
-def _absolute_time(value: Any) -> datetime | None:
-    """A TDMS timestamp as an aware UTC datetime; None for none or the LabVIEW epoch."""
-    if not isinstance(value, np.datetime64):
+def _absolute_time(path: Path, name: str, value: Any) -> datetime | None:
+    """A channel's ``wf_start_time`` as an aware UTC datetime; None when absent or the LabVIEW
+    epoch; :class:`InputError` when it is not a timestamp or out of range."""
+    if value is None:
         return None
+    field = f"{name}.wf_start_time"
+    if not isinstance(value, np.datetime64):
+        raise InputError(path, field, f"must be a timestamp, got {_type_name(value)} "
+                                      f"{_jsonable(value)!r}")
+    if np.isnat(value):
+        raise InputError(path, field, "the timestamp is not a time (NaT)")
     value = value.astype("datetime64[us]")
     if value == _LABVIEW_EPOCH:
         return None
+    if not _LABVIEW_EPOCH < value < _LATEST_START:
+        raise InputError(path, field, f"{value} is out of range: a start time lies after "
+                                      f"{_LABVIEW_EPOCH} and before {_LATEST_START}")
     return value.item().replace(tzinfo=UTC)
 
 

@@ -270,7 +270,67 @@ def test_non_positive_wf_increment(tmp_path, dt):
     with pytest.raises(InputError) as info:
         read(path)
     assert info.value.field == "G/a.wf_increment"
-    assert "must be positive" in info.value.message
+    assert "must be a positive number" in info.value.message
+
+
+_WHEN = np.datetime64("2026-03-14T10:00:00", "us")
+
+
+@pytest.mark.parametrize("properties, field, words", [
+    ({"wf_increment": "0.001"}, "wf_increment", "got a string '0.001'"),
+    ({"wf_increment": _WHEN}, "wf_increment", "got a timestamp"),
+    ({"wf_increment": True}, "wf_increment", "got a boolean"),
+    ({"wf_increment": float("nan")}, "wf_increment", "positive number, got nan"),
+    ({"wf_increment": float("inf")}, "wf_increment", "positive number, got inf"),
+    ({"wf_increment": 1e-300}, "wf_increment", "below 1e-09 s"),
+    ({"wf_increment": 1e300}, "wf_increment", "beyond +-1e+07 s"),
+    ({"wf_increment": 0.001, "wf_start_offset": "abc"}, "wf_start_offset", "got a string"),
+    ({"wf_increment": 0.001, "wf_start_offset": _WHEN}, "wf_start_offset", "got a timestamp"),
+    ({"wf_increment": 0.001, "wf_start_offset": float("nan")}, "wf_start_offset", "nan s"),
+    ({"wf_increment": 0.001, "wf_start_offset": -float("inf")}, "wf_start_offset", "-inf s"),
+    ({"wf_increment": 0.001, "wf_start_offset": 1e300}, "wf_start_offset", "1e+300 s"),
+    ({"wf_increment": 0.001, "wf_start_time": "yesterday"}, "wf_start_time",
+     "must be a timestamp, got a string"),
+    ({"wf_increment": 0.001, "wf_start_time": 3.5}, "wf_start_time", "got a float"),
+    ({"wf_increment": 0.001, "wf_start_time": np.datetime64("9999-12-31T23:59:59", "us")},
+     "wf_start_time", "out of range"),
+    ({"wf_increment": 0.001, "wf_start_time": np.datetime64("1800-01-01T00:00:00", "us")},
+     "wf_start_time", "out of range"),
+], ids=lambda v: v if isinstance(v, str) else None)
+def test_waveform_properties_of_a_wrong_type_or_range(tmp_path, properties, field, words):
+    path = tmp_path / "props.tdms"
+    write_segments(path, n_segments=1, properties=properties)
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.file == str(path)
+    assert info.value.field == f"G/a.{field}"
+    assert words in info.value.message
+
+
+def test_integer_wf_increment_and_offset_are_numbers(tmp_path):
+    path = tmp_path / "ints.tdms"
+    write_segments(path, n_segments=1, properties={"wf_increment": np.int32(2),
+                                                   "wf_start_offset": np.int64(-3)})
+    channel = read(path).channels["G/a"]
+    assert (channel.dt_s, channel.t0_s) == (2.0, -3.0)
+
+
+def test_a_channel_starting_years_later_is_an_error_not_a_time_axis(tmp_path):
+    """Each start time is plausible alone, but together they would put one channel's samples
+    decades after the log's t = 0."""
+    path = tmp_path / "years.tdms"
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment([
+            nptdms.ChannelObject("G", "early", np.zeros(4), properties={
+                "wf_increment": 0.1, "wf_start_time": np.datetime64("1990-01-01", "us")}),
+            nptdms.ChannelObject("G", "late", np.zeros(4), properties={
+                "wf_increment": 0.1, "wf_start_time": _WHEN}),
+        ])
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == "G/late.wf_start_offset"
+    assert "starts 1.14" in info.value.message and "after the log's wf_start_time" in (
+        info.value.message)
 
 
 # --- time base and metadata details -----------------------------------------------------------
