@@ -196,7 +196,8 @@ def _barrier_sensors(run: Run, out: ReducedRun, cutoff: float | None, file: str)
     """Barrier sensors usable for the profile, conditioned, sorted by height (lowest first)."""
     height_limit = float(run.manifest.get("barrier", {}).get("height_m", math.inf) or math.inf)
     sensors: list[BarrierSensor] = []
-    nan_counts = out.details.setdefault("nan_samples", {})
+    for code in ("nan_samples", "spikes_removed"):
+        out.details.setdefault(code, {})
     for channel in (c for c in run.channels.values() if c.kind in BARRIER_KINDS):
         height = channel.meta.get("height_m")
         if height is None or not math.isfinite(float(height)):
@@ -211,9 +212,7 @@ def _barrier_sensors(run: Run, out: ReducedRun, cutoff: float | None, file: str)
             out.flag("sensor_unusable")
             out.details.setdefault("unusable_sensors", {})[channel.name] = str(exc)
             continue
-        if record.nan_samples:
-            nan_counts[channel.name] = record.nan_samples
-            out.flag("nan_samples")
+        _count_repairs(out, channel.name, record)
         if not record.filtered_ok:
             out.flag("irregular_sampling")
         if any(abs(s.height_m - float(height)) < 1e-9 for s in sensors):
@@ -228,6 +227,15 @@ def _barrier_sensors(run: Run, out: ReducedRun, cutoff: float | None, file: str)
         for s in sensors
     }
     return sensors
+
+
+def _count_repairs(out: ReducedRun, name: str, record: signal.Conditioned) -> None:
+    """Flag and count a record's filled NaN samples and replaced isolated spikes (details
+    ``nan_samples`` and ``spikes_removed``: sensor -> count)."""
+    for code, count in (("nan_samples", record.nan_samples), ("spikes_removed", record.spike_samples)):
+        if count:
+            out.details.setdefault(code, {})[name] = count
+            out.flag(code)
 
 
 def _face_height_on(t: np.ndarray, tracks: dict[str, np.ndarray]) -> np.ndarray | None:
@@ -359,9 +367,7 @@ def _pore_pressure(run: Run, out: ReducedRun, file: str) -> None:
             out.flag("sensor_unusable")
             continue
         for name, rec in ((partner.name, sig), (pore.name, por)):
-            if rec.nan_samples:
-                out.details.setdefault("nan_samples", {})[name] = rec.nan_samples
-                out.flag("nan_samples")
+            _count_repairs(out, name, rec)
         ratio = impact.pore_pressure_ratio(sig.t, sig.filtered, sig.noise, por.t, por.filtered)
         u_sigma = math.hypot(sig.noise, _gain_rel_u(run.manifest, partner.name) * ratio.sigma_peak)
         u_pore = math.hypot(por.noise, _gain_rel_u(run.manifest, pore.name) * ratio.u_at_peak)

@@ -1,8 +1,8 @@
-"""Signal conditioning of the sensor records: NaN gaps, zero-phase low-pass, pre-trigger noise.
+"""Signal conditioning of the sensor records: NaN gaps, isolated spikes, zero-phase low-pass, pre-trigger noise.
 
 Numerics only (STYLE.md): arrays in, arrays out, no I/O.
 
-Rules (issue 4, item 1):
+Rules:
 
 * **Low-pass**: a Butterworth filter of order :data:`FILTER_ORDER`, applied forward and
   backward (:func:`scipy.signal.sosfiltfilt`: zero phase, so peaks are not delayed). The cutoff
@@ -15,6 +15,20 @@ Rules (issue 4, item 1):
   before filtering (the nearest valid value at the record's ends) and counted; the caller
   flags ``nan_samples``. A channel with fewer than :data:`MIN_VALID_SAMPLES` finite samples
   is not usable.
+* **Isolated spikes** (:func:`isolated_spikes`; DAQ glitches, a bit error, an electrical
+  pick-up): a physical load reaches the record through the sensor's bandwidth, well below the
+  sampling rate (the low-pass above assumes no more than rate/5), so every peak it makes is
+  seen by more than one sample. A sample is an isolated spike when it departs from both its
+  neighbours, in the same direction, by more than :data:`SPIKE_SIGMAS` robust sigmas of the
+  record's sample-to-sample noise and by more than :data:`SPIKE_NEIGHBOUR_RATIO` times every
+  change among its neighbours (the two neighbours' difference and the smaller of their steps
+  to the samples beyond): the neighbours agree and the sample alone does not. The top of a peak a few
+  samples wide changes from sample to sample about as much as its flanks do and is kept; a
+  peak two samples wide or more is kept whatever its height. A spike is replaced by the
+  interpolation of its neighbours before filtering (so neither the raw nor the filtered
+  record, nor P_peak, F'_peak or the static load, carries it) and counted; the caller flags
+  ``spikes_removed``. Replacement repeats (at most :data:`SPIKE_PASSES` passes) so spikes two
+  samples apart are found too.
 * **Irregularly sampled** channels (explicit time stamps) are not filtered: the filter needs
   a constant rate. The caller flags ``irregular_sampling``.
 * **Noise**: the standard deviation of the (filtered) record before the trigger, t < 0, when
@@ -37,6 +51,12 @@ DEFAULT_CUTOFF_MAX_HZ = 1000.0
 MIN_VALID_SAMPLES = 16
 #: Fewer pre-trigger samples than this and the noise comes from the record's first 5 %.
 MIN_NOISE_SAMPLES = 32
+#: An isolated spike departs from both neighbours by more than this many robust sigmas ...
+SPIKE_SIGMAS = 8.0
+#: ... and by more than this many times any change among its neighbours (module docstring).
+SPIKE_NEIGHBOUR_RATIO = 4.0
+#: Passes of spike detection and replacement.
+SPIKE_PASSES = 3
 
 
 @dataclass
@@ -63,6 +83,10 @@ class Conditioned:
         Where they were.
     filtered_ok : bool
         False when the channel is irregularly sampled (not filtered).
+    spike_samples : int
+        How many isolated spikes were replaced (:func:`isolated_spikes`).
+    spike_mask : ndarray of bool
+        Where they were.
     """
 
     t: np.ndarray
@@ -74,6 +98,8 @@ class Conditioned:
     nan_samples: int
     nan_mask: np.ndarray
     filtered_ok: bool
+    spike_samples: int = 0
+    spike_mask: np.ndarray | None = None
 
 
 def default_cutoff_hz(sample_rate_hz: float) -> float:
@@ -120,6 +146,66 @@ def fill_nan(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     filled = values.copy()
     filled[mask] = np.interp(t[mask], t[~mask], values[~mask])
     return filled, mask
+
+
+def isolated_spikes(values: np.ndarray) -> np.ndarray:
+    """Where a finite record has isolated spikes (module docstring rule), one pass.
+
+    Parameters
+    ----------
+    values : ndarray
+        Finite samples, uniformly or irregularly spaced (the rule looks at neighbours only).
+
+    Returns
+    -------
+    ndarray of bool
+        True at every isolated spike.
+    """
+    x = np.asarray(values, dtype=float)
+    n = len(x)
+    if n < 3:
+        return np.zeros(n, dtype=bool)
+    pad = np.concatenate(([np.nan, np.nan], x, [np.nan, np.nan]))
+    left2, left, right, right2 = pad[:-4], pad[1:-3], pad[3:-1], pad[4:]
+    with np.errstate(invalid="ignore"):
+        up = np.fmin(x - left, x - right)  # NaN-aware: a record's end has one neighbour
+        down = np.fmin(left - x, right - x)
+        departure = np.fmax(up, down)
+        # the neighbours' difference, and the smaller of their steps outwards (the larger may
+        # be another spike's)
+        agreement = np.fmax(np.abs(right - left), np.fmin(np.abs(left - left2), np.abs(right2 - right)))
+    agreement = np.nan_to_num(agreement, nan=0.0)
+    # the sample-to-sample noise from the second difference (var 1.5 sigma^2 for white noise),
+    # by its median absolute deviation: the spikes themselves and a few-ms peak do not move it;
+    # at least the record's resolution (its smallest step), so a noise-free log's last digit
+    # does not count
+    second = x[1:-1] - 0.5 * (x[:-2] + x[2:])
+    sigma = 1.4826 * float(np.median(np.abs(second - np.median(second)))) / np.sqrt(1.5)
+    steps = np.abs(np.diff(x))
+    steps = steps[steps > 0]
+    sigma = max(sigma, float(steps.min()) if steps.size else 0.0)
+    with np.errstate(invalid="ignore"):
+        return (departure > SPIKE_SIGMAS * sigma) & (departure > SPIKE_NEIGHBOUR_RATIO * agreement)
+
+
+def remove_spikes(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Isolated spikes replaced by the interpolation of their neighbours in time.
+
+    Returns
+    -------
+    cleaned : ndarray
+    mask : ndarray of bool
+        True where a sample was replaced.
+    """
+    cleaned = np.asarray(values, dtype=float).copy()
+    mask = np.zeros(len(cleaned), dtype=bool)
+    for _ in range(SPIKE_PASSES):
+        found = isolated_spikes(cleaned) & ~mask
+        if not found.any():
+            break
+        mask |= found
+        cleaned[mask] = np.interp(t[mask], t[~mask], cleaned[~mask])
+    return cleaned, mask
 
 
 def lowpass(values: np.ndarray, sample_rate_hz: float, cutoff_hz: float) -> np.ndarray:
@@ -173,7 +259,7 @@ def noise_std(values: np.ndarray, window: np.ndarray) -> float:
 
 def condition(t: np.ndarray, values: np.ndarray, sample_rate_hz: float | None,
               cutoff_hz: float | None = None) -> Conditioned:
-    """Fill NaNs, low-pass and estimate the noise of one record (module docstring rules).
+    """Fill NaNs, replace isolated spikes, low-pass and estimate the noise of one record (module docstring rules).
 
     Parameters
     ----------
@@ -197,6 +283,7 @@ def condition(t: np.ndarray, values: np.ndarray, sample_rate_hz: float | None,
     """
     t = np.asarray(t, dtype=float)
     raw, mask = fill_nan(t, values)
+    raw, spikes = remove_spikes(t, raw)
     window = noise_window(t)
     if sample_rate_hz is None:
         filtered, cutoff, ok = raw.copy(), float("nan"), False
@@ -207,4 +294,5 @@ def condition(t: np.ndarray, values: np.ndarray, sample_rate_hz: float | None,
         t=t, raw=raw, filtered=filtered, cutoff_hz=cutoff,
         noise=noise_std(filtered, window & ~mask), noise_raw=noise_std(raw, window & ~mask),
         nan_samples=int(mask.sum()), nan_mask=mask, filtered_ok=ok,
+        spike_samples=int(spikes.sum()), spike_mask=spikes,
     )
