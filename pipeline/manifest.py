@@ -3,7 +3,8 @@
 A manifest is TOML (stdlib :mod:`tomllib`) checked against the versioned JSON Schema files in
 ``raw_schema/`` (draft 2020-12), then against the rules a schema cannot state: the run id is the
 folder name, sensors name existing logs, paths stay inside the campaign, a slit dam's slits fit
-in the channel. Every problem is reported with the file and the field path (``sensors[2].unit``).
+in the channel, every number is finite. Every problem is reported with the file and the field
+path (``sensors[2].unit``); so is a file that cannot be read (permissions, a name too long).
 
 Merging (DESIGN.md section 4): ``campaign.toml`` supplies defaults for every run; tables merge key
 by key with the run winning; arrays (``[[logs]]``, ``[[sensors]]``, ``markers``) are replaced
@@ -13,6 +14,8 @@ from __future__ import annotations
 
 import copy
 import datetime as dt
+import math
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath, PureWindowsPath
@@ -83,7 +86,7 @@ class Manifest:
     @property
     def display_path(self) -> str:
         """The run.toml as a user knows it: relative to the campaign folder."""
-        return str(self.path.relative_to(self.campaign_dir))
+        return _display(self.path, self.campaign_dir)
 
     def resolve(self, relative: str, field: str) -> Path:
         """The file a manifest path names (already checked to stay inside the campaign)."""
@@ -99,14 +102,20 @@ class Manifest:
 
 
 def load_toml(path: Path, display: str | None = None) -> tuple[dict[str, Any], str]:
-    """Parse a TOML file; a syntax error becomes a :class:`ManifestError` with the line."""
+    """Parse a TOML file; a syntax error becomes a :class:`ManifestError` with the line.
+
+    A UTF-8 byte-order mark (Windows editors write one) is dropped: TOML forbids it, and a lab
+    cannot see it in the editor that wrote it.
+    """
     display = display or str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ManifestError(display, "", "file not found") from None
     except UnicodeDecodeError as exc:
         raise ManifestError(display, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:  # permissions, a folder where a file is meant, an I/O error
+        raise ManifestError(display, "", f"cannot be read: {_os_reason(exc)}") from None
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
@@ -116,11 +125,12 @@ def load_toml(path: Path, display: str | None = None) -> tuple[dict[str, Any], s
 def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     """Validated defaults from ``campaign.toml`` (empty when the file is absent) and its text."""
     path = campaign_dir / CAMPAIGN_FILE
-    if not path.is_file():
+    if not _exists(path, CAMPAIGN_FILE):
         return {}, ""
     data, text = load_toml(path, CAMPAIGN_FILE)
     data = _plain(data)
     problems = _Problems(CAMPAIGN_FILE)
+    _value_problems(data, problems)
     _schema_problems(data, CAMPAIGN_SCHEMA, problems)
     if "run_id" in data:
         problems.add("run_id", "a campaign cannot set run_id; each run.toml sets its own")
@@ -146,16 +156,21 @@ def load_run_manifest(
         Naming ``<run>/run.toml``, the field path and what was expected.
     """
     campaign_dir = campaign_dir.resolve()
-    run_dir = run_dir.resolve()
+    # the run folder as the user gave it, not resolved: it may be a symlink to a share, and its
+    # name (the run id) is the one the user sees in the campaign
+    run_dir = Path(os.path.abspath(run_dir))
+    if run_dir.parent.resolve() == campaign_dir:
+        run_dir = campaign_dir / run_dir.name
     path = run_dir / RUN_FILE
-    display = str(path.relative_to(campaign_dir))
-    if not path.is_file():
+    display = _display(path, campaign_dir)
+    if not _exists(path, display):
         raise ManifestError(display, "", f"run folder {run_dir.name!r} has no {RUN_FILE}")
     own, run_text = load_toml(path, display)
     base, campaign_text = defaults if defaults is not None else load_campaign_defaults(campaign_dir)
     data = merge_defaults(base, _plain(own))
 
     problems = _Problems(display)
+    _value_problems(data, problems)
     _schema_problems(data, RUN_SCHEMA, problems)
     video_error = _split_video_problems(data, problems, display)
     problems.raise_if_any()  # cross-checks below assume the schema holds
@@ -204,6 +219,23 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _value_problems(value: Any, problems: _Problems, field: str = "") -> None:
+    """Refuse NaN and infinity anywhere: no manifest number means either.
+
+    TOML has ``nan`` and ``inf``; JSON, which the schemas describe, has neither, and NaN passes
+    every schema bound (each comparison with it is false). This is the one rule for every
+    numeric field, nested or not.
+    """
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _value_problems(item, problems, f"{field}.{key}" if field else key)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _value_problems(item, problems, f"{field}[{i}]")
+    elif isinstance(value, float) and not math.isfinite(value):
+        problems.add(field, f"{value!r} is not a finite number")
+
+
 def _field_path(path) -> str:
     """jsonschema's deque path as ``sensors[2].unit``."""
     out = ""
@@ -217,6 +249,8 @@ def _schema_problems(data: dict[str, Any], schema_name: str, problems: _Problems
     for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
         # an if/then failure reports the inner error; the best of its context is the clearest
         best = jsonschema.exceptions.best_match([error]) or error
+        if isinstance(best.instance, float) and not math.isfinite(best.instance):
+            continue  # reported once, by _value_problems
         field = _field_path(best.absolute_path)
         message = best.message
         if best.validator == "required":  # name the missing field itself, not its table
@@ -229,6 +263,8 @@ def _schema_problems(data: dict[str, Any], schema_name: str, problems: _Problems
             message = f"unknown field (see raw_schema/{schema_name}.schema.json for the allowed ones)"
         elif best.validator in _BOUNDS:
             message = f"{best.instance!r} must be {_BOUNDS[best.validator]} {best.validator_value}"
+        elif best.validator == "pattern" and "description" in best.schema:
+            message = f"{best.instance!r} is not allowed: {best.schema['description']}"
         problems.add(field, message)
 
 
@@ -243,6 +279,8 @@ def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems
         _check_path(log["file"], run_dir, campaign_dir, display, f"logs[{i}].file", problems)
         if "time_column" in log and "sample_rate_hz" in log:
             problems.add(f"logs[{i}].time_column", "give time_column or sample_rate_hz, not both")
+        if log.get("delimiter") is not None and log["delimiter"] == log.get("decimal", "."):
+            problems.add(f"logs[{i}].delimiter", f"{log['delimiter']!r} is also the decimal separator")
 
     sensor_names = [s["name"] for s in data["sensors"]]
     triggers_per_log: dict[str, str] = {}
@@ -286,12 +324,48 @@ def _check_path(relative, run_dir, campaign_dir, display, field, problems: _Prob
 
 
 def _safe_path(relative: str, run_dir: Path, campaign_dir: Path, display: str, field: str) -> Path:
-    """Resolve a manifest path; absolute paths, '..' and escapes from the campaign are refused."""
+    """Resolve a manifest path; absolute paths, '..' and escapes from the campaign are refused.
+
+    A file must resolve inside the campaign folder or inside its run folder: a run folder that
+    is itself a symlink (to a share) is the user's own choice of run, but a symlink from inside
+    it to anywhere else is not. A path the file system cannot even look up (a name too long,
+    a folder without permission, a symlink loop) is refused here, with its reason.
+    """
     if PurePosixPath(relative).is_absolute() or PureWindowsPath(relative).is_absolute() or PureWindowsPath(relative).drive:
         raise ManifestError(display, field, f"{relative!r} is absolute; give a path relative to the run folder")
     if ".." in PurePosixPath(relative.replace("\\", "/")).parts:
         raise ManifestError(display, field, f"{relative!r} contains '..'; files must lie inside the campaign")
-    resolved = (run_dir / relative).resolve()
-    if not resolved.is_relative_to(campaign_dir.resolve()):
+    try:
+        resolved = (run_dir / relative).resolve()
+        inside = resolved.is_relative_to(campaign_dir.resolve()) or resolved.is_relative_to(run_dir.resolve())
+        _exists(resolved, display, field, shown=relative)
+    except (OSError, RuntimeError) as exc:  # RuntimeError: a symlink loop, Python < 3.13
+        raise ManifestError(display, field, f"{relative!r} cannot be looked up: {_os_reason(exc)}") from None
+    if not inside:
         raise ManifestError(display, field, f"{relative!r} resolves outside the campaign folder (a symlink?)")
     return resolved
+
+
+def _exists(path: Path, display: str, field: str = "", shown: str | None = None) -> bool:
+    """Whether ``path`` exists; any other failure to look it up is a :class:`ManifestError`."""
+    try:
+        path.stat()
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        shown = shown if shown is not None else path.name
+        raise ManifestError(display, field, f"{shown!r} cannot be looked up: {_os_reason(exc)}") from None
+    return True
+
+
+def _os_reason(exc: BaseException) -> str:
+    """An OS error's reason without the path (messages name the path as the user knows it)."""
+    return getattr(exc, "strerror", None) or str(exc)
+
+
+def _display(path: Path, campaign_dir: Path) -> str:
+    """``path`` relative to the campaign folder for messages; its last two parts if outside."""
+    try:
+        return str(path.relative_to(campaign_dir))
+    except ValueError:
+        return str(Path(path.parent.name) / path.name)

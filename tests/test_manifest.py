@@ -1,4 +1,6 @@
 """Manifest loading, merging and validation: every error names the file and the field."""
+import os
+
 import pytest
 from factory import write_csv_run
 
@@ -123,3 +125,171 @@ def test_invalid_campaign_toml(tmp_path):
         load_campaign_defaults(tmp_path)
     assert info.value.file == "campaign.toml"
     assert "flume.width_m" in str(info.value) and "run_id" in str(info.value)
+
+
+VIDEO_TABLE = """
+[video]
+file = "side.avi"
+fps = {fps}
+depth_station_x_m = 2.0
+markers = [
+  {{ px = [0.0, 0.0], xz_m = [0.0, 0.0] }},
+  {{ px = [10.0, 0.0], xz_m = [1.0, 0.0] }},
+  {{ px = [10.0, 10.0], xz_m = [1.0, 1.0] }},
+  {{ px = [0.0, 10.0], xz_m = [{marker_x}, 1.0] }},
+]
+"""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("gain = 1000.0", "gain = nan", "sensors[1].gain"),
+        ("offset = 0.0", "offset = -inf", "sensors[1].offset"),
+        ("width_m = 0.20", "width_m = nan", "flume.width_m"),  # NaN passes exclusiveMinimum
+        ("inclination_deg = 20.0", "inclination_deg = inf", "flume.inclination_deg"),
+        ("d_max_m = 0.010", "d_max_m = +nan", "material.d_max_m"),
+        ("x_m = 2.50", "x_m = inf", "barrier.x_m"),
+        ('time_column = "time"', "sample_rate_hz = nan", "logs[0].sample_rate_hz"),
+    ],
+)
+def test_non_finite_numbers_are_refused(tmp_path, old, new, field):
+    _edit(write_csv_run(tmp_path, "R1"), old, new)
+    error = _error(tmp_path)
+    assert error.field == field and "is not a finite number" in error.message
+    assert "; also" not in error.message  # reported once, not again by a schema bound
+
+
+def test_non_finite_number_in_campaign_toml_and_nested_arrays(tmp_path):
+    (tmp_path / "campaign.toml").write_text('schema = "flume-campaign/1"\n[reduce]\nlowpass_hz = inf\n')
+    with pytest.raises(ManifestError) as info:
+        load_campaign_defaults(tmp_path)
+    assert info.value.file == "campaign.toml" and info.value.field == "reduce.lowpass_hz"
+    (tmp_path / "campaign.toml").unlink()
+    run = write_csv_run(tmp_path, "R1")
+    with (run / "run.toml").open("a") as f:
+        f.write(VIDEO_TABLE.format(fps="200.0", marker_x="nan"))
+    m = load_run_manifest(run, tmp_path)  # a bad [video] costs the video only
+    assert "video.markers[3].xz_m[0]: nan is not a finite number" in m.video_error
+
+
+@pytest.mark.parametrize(
+    ("fps", "words"),
+    [("nan", "nan is not a finite number"), ("inf", "inf is not a finite number"),
+     ("1e-300", "1e-300 must be at least 1"), ("2e6", "2000000.0 must be at most 1000000"),
+     ("0.0", "0.0 must be at least 1")],
+)
+def test_video_fps_outside_its_range_is_refused(tmp_path, fps, words):
+    run = write_csv_run(tmp_path, "R1")
+    with (run / "run.toml").open("a") as f:
+        f.write(VIDEO_TABLE.format(fps=fps, marker_x="0.0"))
+    m = load_run_manifest(run, tmp_path)
+    assert m.video_error == f"R1/run.toml: video.fps: {words}" and "video" not in m.data
+
+
+def test_video_fps_in_range_is_kept(tmp_path):
+    run = write_csv_run(tmp_path, "R1")
+    with (run / "run.toml").open("a") as f:
+        f.write(VIDEO_TABLE.format(fps="1.0", marker_x="0.0"))
+    m = load_run_manifest(run, tmp_path)
+    assert m.video_error == "" and m.data["video"]["fps"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "name", [".", "..", "", "a/b", " P1", "P1 ", "P 1", "P1\\n", "P\\u0001", "P\\t1", "Pé", "P" * 101]
+)
+def test_names_unsafe_as_hdf5_names_are_refused(tmp_path, name):
+    run = write_csv_run(tmp_path, "R1")
+    _edit(run, 'name = "P1"', f'name = "{name}"')
+    error = _error(tmp_path)
+    assert error.field == "sensors[1].name", error
+    _edit(run, f'name = "{name}"', 'name = "P1"')
+    _edit(run, 'name = "daq"', f'name = "{name}"')
+    _edit(run, 'log = "daq"', f'log = "{name}"')
+    _edit(run, 'log = "daq"', f'log = "{name}"')
+    error = _error(tmp_path)
+    assert error.field == "logs[0].name", error
+
+
+def test_names_with_dots_dashes_and_underscores_are_kept(tmp_path):
+    run = write_csv_run(tmp_path, "R1")
+    _edit(run, 'name = "P1"', 'name = "P1.a-b_c"')
+    assert load_run_manifest(run, tmp_path).sensors[1]["name"] == "P1.a-b_c"
+
+
+@pytest.mark.parametrize("delimiter", ["é", "\\n", "\\r", "\\u0000", "a", "7", '\\"', "'", "-", "+", ";;"])
+def test_delimiters_the_reader_cannot_use_are_refused(tmp_path, delimiter):
+    _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"', f'time_column = "time"\ndelimiter = "{delimiter}"')
+    error = _error(tmp_path)
+    assert error.field == "logs[0].delimiter", error
+
+
+@pytest.mark.parametrize(("delimiter", "decimal"), [(".", "."), (",", ",")])
+def test_delimiter_equal_to_decimal_separator_is_refused(tmp_path, delimiter, decimal):
+    _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"',
+          f'time_column = "time"\ndelimiter = "{delimiter}"\ndecimal = "{decimal}"')
+    error = _error(tmp_path)
+    assert error.field == "logs[0].delimiter" and "decimal separator" in error.message
+
+
+@pytest.mark.parametrize("delimiter", [",", ";", "\\t", " ", "|", ":"])
+def test_usable_delimiters_are_accepted(tmp_path, delimiter):
+    _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"', f'time_column = "time"\ndelimiter = "{delimiter}"')
+    assert len(load_run_manifest(tmp_path / "R1", tmp_path).logs[0]["delimiter"]) == 1
+
+
+def test_byte_order_mark_is_accepted(tmp_path):
+    run = write_csv_run(tmp_path, "R1")
+    (run / "run.toml").write_bytes(b"\xef\xbb\xbf" + (run / "run.toml").read_bytes())
+    (tmp_path / "campaign.toml").write_bytes(b"\xef\xbb\xbf" + b'schema = "flume-campaign/1"\n')
+    m = load_run_manifest(run, tmp_path)
+    assert m.run_id == "R1" and not m.text.startswith("\ufeff")
+
+
+def test_file_name_too_long_names_the_field(tmp_path):
+    _edit(write_csv_run(tmp_path, "R1"), 'file = "daq.csv"', f'file = "{"d" * 300}.csv"')
+    error = _error(tmp_path)
+    assert error.field == "logs[0].file" and "File name too long" in error.message
+
+
+def test_run_toml_that_cannot_be_read_names_the_path(tmp_path):
+    (tmp_path / "R1" / "run.toml").mkdir(parents=True)  # a folder where the file is meant
+    error = _error(tmp_path)
+    assert error.file == "R1/run.toml" and "cannot be read" in error.message
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads any file: no permission error to provoke")
+def test_unreadable_run_toml_and_log_folder_name_the_path(tmp_path):
+    run = write_csv_run(tmp_path, "R1")
+    (run / "run.toml").chmod(0)
+    try:
+        error = _error(tmp_path)
+        assert error.file == "R1/run.toml" and "Permission denied" in error.message
+    finally:
+        (run / "run.toml").chmod(0o644)
+    (run / "data").mkdir()
+    (run / "daq.csv").rename(run / "data" / "daq.csv")
+    _edit(run, 'file = "daq.csv"', 'file = "data/daq.csv"')
+    (run / "data").chmod(0)
+    try:
+        error = _error(tmp_path)
+        assert error.field == "logs[0].file" and "Permission denied" in error.message
+    finally:
+        (run / "data").chmod(0o755)
+
+
+def test_symlinked_run_folder_loads_under_its_own_name(tmp_path):
+    campaign, share = tmp_path / "campaign", tmp_path / "share"
+    campaign.mkdir()
+    target = write_csv_run(share, "R1")
+    target = target.rename(share / "2026-03-14 first test")  # the share's own folder name
+    (campaign / "R1").symlink_to(target, target_is_directory=True)
+    m = load_run_manifest(campaign / "R1", campaign)
+    assert m.run_id == "R1" and m.display_path == "R1/run.toml"
+    assert m.resolve("daq.csv", "logs[0].file") == (target / "daq.csv").resolve()
+    # a symlink from inside the run folder to elsewhere is still refused
+    (tmp_path / "elsewhere.csv").write_text("time,TRIG,P1\n")
+    (target / "link.csv").symlink_to(tmp_path / "elsewhere.csv")
+    _edit(target, 'file = "daq.csv"', 'file = "link.csv"')
+    error = _error(campaign)
+    assert error.field == "logs[0].file" and "outside the campaign" in error.message
