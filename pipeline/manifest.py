@@ -16,7 +16,9 @@ import copy
 import datetime as dt
 import math
 import os
+import re
 import tomllib
+import zoneinfo
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
@@ -38,6 +40,49 @@ _BOUNDS = {
     "maximum": "at most",
     "exclusiveMaximum": "less than",
 }
+
+
+#: a fixed offset from UTC: "+01:00", "-0530", "UTC+02:00"
+_OFFSET = re.compile(r"^(?:UTC|GMT)?([+-])(\d{2}):?(\d{2})$(?!\n)")
+#: the widest offsets in use (UTC-12:00 to UTC+14:00)
+_OFFSET_RANGE_H = (-12, 14)
+
+
+def parse_time_zone(text: str) -> dt.tzinfo:
+    """The zone a manifest's ``time_zone`` names: an IANA name (``"Europe/Zurich"``, read by
+    :mod:`zoneinfo`, daylight saving included), ``"UTC"``, or a fixed offset (``"+01:00"``).
+
+    Raises
+    ------
+    ValueError
+        With what was expected.
+    """
+    if text in ("UTC", "Z"):
+        return dt.UTC
+    if match := _OFFSET.match(text):
+        sign, hours, minutes = match.groups()
+        offset = dt.timedelta(hours=int(hours), minutes=int(minutes)) * (-1 if sign == "-" else 1)
+        low, high = _OFFSET_RANGE_H
+        if int(minutes) >= 60 or not dt.timedelta(hours=low) <= offset <= dt.timedelta(hours=high):
+            raise ValueError(f"{text!r} is not an offset from UTC between {low:+03d}:00 and {high:+03d}:00")
+        return dt.timezone(offset)
+    try:
+        return zoneinfo.ZoneInfo(text)
+    except (zoneinfo.ZoneInfoNotFoundError, ValueError, OSError):  # OSError: "Europe" is a folder
+        raise ValueError(f"{text!r} is neither an IANA time zone (e.g. 'Europe/Zurich') nor an "
+                         f"offset from UTC (e.g. '+01:00')") from None
+
+
+@dataclass(frozen=True)
+class LogClock:
+    """The zone of the local times a log's file states (an LVM header's Date and Time), as the
+    manifest gives it: the log's ``time_zone``, else the run's (or campaign's) ``time_zone``.
+
+    ``field`` is where to set it: the log's own field, so that a message can name it.
+    """
+
+    zone: dt.tzinfo | None
+    field: str
 
 
 class _Problems:
@@ -96,6 +141,15 @@ class Manifest:
     def logs(self) -> list[dict[str, Any]]:
         return self.data["logs"]
 
+    def log_clocks(self) -> dict[str, LogClock]:
+        """Per log name, the zone of its file's local times (None when the manifest gives none)."""
+        default = self.data.get("time_zone")
+        clocks = {}
+        for i, log in enumerate(self.logs):
+            text = log.get("time_zone", default)
+            clocks[log["name"]] = LogClock(parse_time_zone(text) if text else None, f"logs[{i}].time_zone")
+        return clocks
+
     @property
     def sensors(self) -> list[dict[str, Any]]:
         return self.data["sensors"]
@@ -132,6 +186,10 @@ def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     problems = _Problems(CAMPAIGN_FILE)
     _value_problems(data, problems)
     _schema_problems(data, CAMPAIGN_SCHEMA, problems)
+    _check_time_zone(data, "time_zone", problems)
+    for i, log in enumerate(data.get("logs", [])):
+        if isinstance(log, dict):
+            _check_time_zone(log, f"logs[{i}].time_zone", problems)
     if "run_id" in data:
         problems.add("run_id", "a campaign cannot set run_id; each run.toml sets its own")
     problems.raise_if_any()
@@ -272,8 +330,10 @@ def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems
     if data["run_id"] != run_dir.name:
         problems.add("run_id", f"{data['run_id']!r} differs from the run folder's name {run_dir.name!r}")
 
+    _check_time_zone(data, "time_zone", problems)
     log_names = [log["name"] for log in data["logs"]]
     for i, log in enumerate(data["logs"]):
+        _check_time_zone(log, f"logs[{i}].time_zone", problems)
         if log_names.index(log["name"]) != i:
             problems.add(f"logs[{i}].name", f"duplicate log name {log['name']!r}")
         _check_path(log["file"], run_dir, campaign_dir, display, f"logs[{i}].file", problems)
@@ -314,6 +374,14 @@ def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems
         kinds = {s["name"]: s["kind"] for s in data["sensors"]}
         if trig is not None and kinds.get(trig) != "trigger":
             problems.add("video.sync.trigger_sensor", f"{trig!r} is not a sensor of kind 'trigger'")
+
+
+def _check_time_zone(table: dict[str, Any], field: str, problems: _Problems) -> None:
+    if "time_zone" in table:
+        try:
+            parse_time_zone(table["time_zone"])
+        except ValueError as exc:
+            problems.add(field, str(exc))
 
 
 def _check_path(relative, run_dir, campaign_dir, display, field, problems: _Problems) -> None:

@@ -7,7 +7,12 @@
 * Time zero: the step of the log's trigger sensor (50 % level crossing, interpolated between
   samples). A log without a trigger is put on the run's time base through the absolute start
   times the files state, when both logs have one; otherwise it keeps its own clock and the run
-  is flagged ``log_unsynced``.
+  is flagged ``log_unsynced``. A start time without a zone (LVM: the writer's local clock) is
+  placed in the zone the manifest gives for the log (:class:`~pipeline.manifest.LogClock`);
+  two such times without a zone are taken to be of one clock, but one without a zone and one
+  with (TDMS: UTC) cannot be compared, and the run fails naming the ``time_zone`` field to set.
+  A local time that a daylight-saving change repeats or skips is refused too: which instant it
+  means is unknown, and a fixed offset (``"+01:00"``) says it.
 * Baseline: the mean over the pre-trigger window (from the first sample to ``BASELINE_GUARD_S``
   before the step) is removed from every non-trigger sensor, because the zero-load reading of a
   transducer drifts between tests. Without a trigger there is no known quiet window: the baseline
@@ -16,12 +21,15 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
 
 from pipeline.errors import InputError
+from pipeline.manifest import LogClock
 from pipeline.run import SENSOR_UNITS, STORED_UNIT, Channel, RawLog
 
 #: gap between the end of the baseline window and the trigger step, s
@@ -58,7 +66,9 @@ def find_trigger_step(values: np.ndarray, min_step: float = 0.5) -> TriggerStep 
     The two levels are the 2nd and 98th percentiles (of an evenly spaced subsample on long
     records); the step is the first crossing of their mean after which the signal stays on the
     far side for ``STEP_HOLD_SAMPLES`` samples, its position interpolated linearly between
-    the two samples around it.
+    the two samples around it. Samples that are not finite (an empty cell, a dropped read) are
+    interpolated from their neighbours first, so that one of them neither hides the step (NaN
+    percentiles) nor moves it.
 
     Parameters
     ----------
@@ -71,8 +81,9 @@ def find_trigger_step(values: np.ndarray, min_step: float = 0.5) -> TriggerStep 
     TriggerStep or None
         ``None`` when the record holds no step.
     """
+    values = interpolate_non_finite(np.asarray(values, dtype=float))
     n = len(values)
-    if n < 2 * STEP_HOLD_SAMPLES:
+    if n < 2 * STEP_HOLD_SAMPLES or not np.isfinite(values).all():
         return None
     low, high = np.percentile(values[:: max(1, n // LEVEL_SAMPLES)], [2.0, 98.0])
     if not high - low >= min_step:
@@ -88,6 +99,19 @@ def find_trigger_step(values: np.ndarray, min_step: float = 0.5) -> TriggerStep 
     return None
 
 
+def interpolate_non_finite(values: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+    """``values`` with every non-finite sample replaced by linear interpolation between the
+    finite samples around it (over ``x``, default the sample index; the nearest finite value
+    at either end); the array itself when all are finite or none is."""
+    bad = ~np.isfinite(values)
+    if not bad.any() or bad.all():
+        return values
+    x = np.arange(len(values), dtype=float) if x is None else x
+    out = values.copy()
+    out[bad] = np.interp(x[bad], x[~bad], values[~bad])
+    return out
+
+
 def sensor_gain(sensor: dict[str, Any]) -> tuple[float, float]:
     """The one (gain, offset) that takes raw values to stored SI values for a sensor."""
     scale = SENSOR_UNITS[sensor["kind"]][sensor["unit"]]
@@ -100,7 +124,11 @@ def sensor_gain(sensor: dict[str, Any]) -> tuple[float, float]:
 
 
 def calibrate_logs(
-    sensors: list[dict[str, Any]], logs: dict[str, RawLog], manifest_file: str, log_files: dict[str, str]
+    sensors: list[dict[str, Any]],
+    logs: dict[str, RawLog],
+    manifest_file: str,
+    log_files: dict[str, str],
+    clocks: Mapping[str, LogClock] | None = None,
 ) -> tuple[dict[str, Channel], list[str], dict[str, Any]]:
     """Calibrated, aligned channels of a run.
 
@@ -114,6 +142,9 @@ def calibrate_logs(
         The run.toml as named in messages.
     log_files : dict of str to str
         Log name -> file as named in messages.
+    clocks : dict of str to LogClock, optional
+        Log name -> the zone of its file's local times (:meth:`Manifest.log_clocks`); without
+        it no log has a zone.
 
     Returns
     -------
@@ -125,7 +156,8 @@ def calibrate_logs(
     Raises
     ------
     InputError
-        A sensor's channel is not in its log.
+        A sensor's channel is not in its log; a log must be aligned by absolute time and its
+        start time has no zone while the other's has one.
     """
     flags: list[str] = []
     by_log: dict[str, list[tuple[int, dict[str, Any]]]] = {}
@@ -162,7 +194,7 @@ def calibrate_logs(
         name: _trigger_alignment([channels[s["name"]] for _, s in by_log.get(name, [])])
         for name in logs
     }
-    _align_untriggered(alignment, logs, flags)
+    _align_untriggered(alignment, logs, flags, _Clocks(clocks or {}, manifest_file, log_files))
 
     for name, entries in by_log.items():
         zero = alignment[name]["time_zero_s"]
@@ -194,7 +226,56 @@ def _trigger_alignment(log_channels: list[Channel]) -> dict[str, Any]:
     }
 
 
-def _align_untriggered(alignment: dict[str, dict[str, Any]], logs: dict[str, RawLog], flags: list[str]) -> None:
+@dataclass
+class _Clocks:
+    """Turns a log's stated start time into an instant, in the zone the manifest gives."""
+
+    clocks: Mapping[str, LogClock]
+    manifest_file: str
+    log_files: dict[str, str]
+
+    def field(self, name: str) -> str:
+        clock = self.clocks.get(name)
+        return clock.field if clock else "time_zone"
+
+    def start(self, name: str, log: RawLog) -> datetime | None:
+        """The log's start: aware when its file or the manifest gives a zone, else naive."""
+        start, clock = log.start_time, self.clocks.get(name)
+        if start is None or start.tzinfo is not None or clock is None or clock.zone is None:
+            return start  # a zone the file states (TDMS: UTC) wins over the manifest's
+        first, second = start.replace(tzinfo=clock.zone, fold=0), start.replace(tzinfo=clock.zone, fold=1)
+        if first.utcoffset() != second.utcoffset():
+            raise InputError(
+                self.manifest_file, clock.field,
+                f"{self.log_files.get(name, name)} starts at {start.isoformat()} local time, which "
+                f"{'does not exist' if _skipped(first) else 'occurs twice'} in {clock.zone} (a daylight-saving "
+                f"change); give the zone as a fixed offset from UTC (e.g. '+01:00')",
+            )
+        return first
+
+    def offset_s(self, name: str, start: datetime, ref: str, ref_start: datetime) -> float:
+        """Seconds from ``ref``'s start to ``name``'s; both must have a zone, or neither."""
+        if (start.tzinfo is None) != (ref_start.tzinfo is None):
+            naive, aware = (name, ref) if start.tzinfo is None else (ref, name)
+            naive_start = start if naive == name else ref_start
+            raise InputError(
+                self.manifest_file, self.field(naive),
+                f"log {naive!r} ({self.log_files.get(naive, naive)}) states its start "
+                f"{naive_start.isoformat()} in local time without a zone, log {aware!r} states its "
+                f"own with one; set {self.field(naive)} (an IANA name such as 'Europe/Zurich', or "
+                f"an offset such as '+01:00'; or time_zone for every log) to align the two",
+            )
+        return (start - ref_start).total_seconds()
+
+
+def _skipped(moment: datetime) -> bool:
+    """Whether an aware local time lies in the hour a daylight-saving change skips."""
+    return moment.astimezone(UTC).astimezone(moment.tzinfo).replace(tzinfo=None) != moment.replace(tzinfo=None)
+
+
+def _align_untriggered(
+    alignment: dict[str, dict[str, Any]], logs: dict[str, RawLog], flags: list[str], clocks: _Clocks
+) -> None:
     """Put logs without a trigger step on the time base of one with a step, via absolute times."""
     triggered = [n for n, a in alignment.items() if "trigger_step_s" in a]
     if any(a.get("no_step") for a in alignment.values()):
@@ -207,9 +288,9 @@ def _align_untriggered(alignment: dict[str, dict[str, Any]], logs: dict[str, Raw
     for name, entry in alignment.items():
         if "trigger_step_s" in entry:
             continue
-        ref_start, start = logs[ref].start_time, logs[name].start_time
+        ref_start, start = clocks.start(ref, logs[ref]), clocks.start(name, logs[name])
         if ref_start is not None and start is not None:
-            offset_s = (start - ref_start).total_seconds()
+            offset_s = clocks.offset_s(name, start, ref, ref_start)
             entry["time_zero_s"] = alignment[ref]["time_zero_s"] - offset_s
             entry["rule"] = f"absolute start time relative to log {ref!r}"
         elif "log_unsynced" not in flags:
