@@ -1,6 +1,6 @@
 """The ``pipeline`` command. Thin: parses arguments, calls library code, sets the exit code.
 
-Exit codes (DESIGN.md section 5): 0 all good, 1 some run failed, 2 usage error.
+Exit codes (DESIGN.md section 5): 0 all good, 1 some run failed, 2 usage error; 130 after Ctrl-C.
 """
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ from pathlib import Path
 
 from pipeline import __version__
 from pipeline.cli_common import (  # noqa: F401  (EXIT_* re-exported for callers)
+    EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
     Parser,
     existing_dir,
     non_negative,
+    run_handler,
     summary,
 )
 
@@ -26,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Debris-flow flume tests to trustworthy numbers. Each command reads a campaign "
         "folder (read-only) or an output folder OUT and writes only inside OUT.",
         epilog="Exit codes: 0 all good, 1 some run failed, 2 usage error, 3 OUT is locked by another "
-        "`pipeline run` (try again later).",
+        "`pipeline run` (try again later), 130 interrupted by Ctrl-C (outputs intact; rerun to continue).",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
@@ -102,10 +104,11 @@ def _cmd_example(args) -> int:
 
 
 def _cmd_ingest(args) -> int:
-    from pipeline.ingest.campaign import discover_runs, ingest_campaign
+    from pipeline.ingest.campaign import campaign_runs, ingest_campaign
     from pipeline.progress import Progress
 
-    total = len(args.runs) if args.runs else sum(1 for _ in discover_runs(args.campaign, exclude=args.out))
+    runs = campaign_runs(args.campaign, exclude=args.out)  # a usage error when it is no campaign
+    total = len(args.runs) if args.runs else len(runs)
     progress = Progress("ingest", total)
 
     def report(outcome):
@@ -160,13 +163,14 @@ def main(argv: list[str] | None = None) -> int:
         from pipeline import cli_dem_studies
 
         if argv[1] in cli_dem_studies.STUDY_COMMANDS:
-            return cli_dem_studies.main(argv[1:])
+            return run_handler(argparse.Namespace(command="dem " + argv[1]),
+                               lambda _args: cli_dem_studies.main(argv[1:]))
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
-    return args.handler(args)
+    return run_handler(args, args.handler)
 
 
 if __name__ == "__main__":

@@ -54,15 +54,24 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def cmd_report(args) -> int:
     """Handler of ``pipeline report`` (returns the exit code)."""
+    from pipeline.errors import isolated
     from pipeline.report import build_report
+    from pipeline.store import check_writable
 
     out = Path(args.out)
     if not (out / "runs").is_dir() and not (out / "results.csv").is_file():
         print(f"pipeline report: nothing to report in {out}: no runs/ folder and no results.csv "
               "(run `pipeline ingest` and `pipeline reduce` first)", file=sys.stderr)
         return EXIT_RUN_FAILED
-    result = build_report(out, campaign_dir=args.campaign, alpha_u=args.alpha_u,
-                          progress=lambda title: print(f"report: {title}", file=sys.stderr, flush=True))
+    check_writable(out, ("report",))
+    result, error = isolated(lambda: build_report(
+        out, campaign_dir=args.campaign, alpha_u=args.alpha_u,
+        progress=lambda title: print(f"report: {title}", file=sys.stderr, flush=True)),
+        stage="report", run_id="-", out_dir=out)
+    if error:
+        print(f"pipeline report: report build failed ({error}); the earlier report, if any, is kept",
+              file=sys.stderr)
+        return EXIT_RUN_FAILED
     print(f"wrote {result.html_path} ({result.html_bytes / 1e6:.2f} MB) and {result.pdf_path} "
           f"({result.pdf_pages} pages) in {sum(result.seconds.values()):.1f} s")
     for item in result.missing:

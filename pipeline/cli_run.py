@@ -1,8 +1,9 @@
 """The ``pipeline run`` command: every stage on a campaign, incrementally (the scheduled job).
 
 Thin: parses arguments, calls :func:`pipeline.scheduled.run_campaign`, prints and sets the exit
-code: 0 all good, 1 some run failed (listed) or the report build failed, 2 usage error,
-3 OUT is locked by another ``pipeline run`` (after ``--wait`` seconds). See docs/scheduled.md.
+code: 0 all good, 1 some run failed (listed) or a stage (the report build) failed, 2 usage
+error (no campaign, OUT cannot be written), 3 OUT is locked by another ``pipeline run`` (after
+``--wait`` seconds), 130 interrupted. See docs/scheduled.md.
 
 :func:`register` adds the command to the ``pipeline`` parser.
 """
@@ -52,7 +53,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         "taken over); every run and stage is logged to OUT/logs/pipeline-run-YYYY-MM-DD.log. "
         "Progress is a bar on a terminal and plain lines otherwise.",
         epilog="Exit codes: 0 all good; 1 some run failed (listed) or the report failed; 2 usage "
-        "error; 3 OUT is locked by another `pipeline run` (its pid, host and start time are named).",
+        "error (not a campaign, OUT cannot be written); 3 OUT is locked by another `pipeline run` "
+        "(its pid, host and start time are named); 130 interrupted by Ctrl-C (outputs intact; rerun "
+        "to continue).",
     )
     run.add_argument("campaign", type=existing_dir, metavar="CAMPAIGN", help="campaign folder (read-only)")
     run.add_argument("--out", type=Path, required=True, metavar="OUT", help="output folder")
@@ -101,14 +104,14 @@ def cmd_run(args) -> int:
     except LockHeld as exc:
         print(f"pipeline run: {exc}; try again later or pass --wait SECONDS", file=sys.stderr)
         return EXIT_LOCKED
-    except (ValueError, ConnectionError) as exc:  # a bad scheduler address, an unreachable cluster
-        print(f"pipeline run: {exc}", file=sys.stderr)
-        return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_RUN_FAILED
+    # a run's failure, of any kind, is that run's outcome (listed below); a bad --scheduler
+    # address is refused where it is parsed, an unreachable cluster stops the DEM stage alone
     for stage in result.stages:
         if stage.name == "report":
             print(f"report: {stage.status} ({stage.note})" if stage.note else f"report: {stage.status}")
         else:
-            summary(stage.name, stage.outcomes)
+            if stage.outcomes or stage.status != "failed":
+                summary(stage.name, stage.outcomes)
             if stage.note:
                 print(f"  {stage.note}")
     print(f"run: {result.text()} [{result.seconds:.1f} s; log in {Path(args.out) / 'logs'}]")

@@ -39,6 +39,7 @@ import h5py
 import numpy as np
 
 from pipeline import __version__
+from pipeline.errors import UsageError, os_error_text
 from pipeline.run import Channel, Run, Source
 
 FORMAT = "flume-run-h5/1"
@@ -70,6 +71,32 @@ def atomic_h5(target: Path, mode: str = "w") -> Iterator[h5py.File]:
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def check_writable(out_dir: Path, folders: tuple[str, ...] = ()) -> None:
+    """Make sure ``OUT`` (and its sub-``folders``) can be written, creating them if absent.
+
+    A probe file is created and removed, since permission bits do not say it all (a read-only
+    mount, another user's folder, root, ACLs); it is a hidden temporary with this process's pid,
+    so a kill leaves nothing :func:`remove_stale_temporaries` would not remove.
+
+    Raises
+    ------
+    UsageError
+        OUT (or one of the folders) is not a folder or cannot be written: nothing the command
+        does could be kept, so it is one error of the whole command, naming the path.
+    """
+    for folder in (Path(out_dir), *(Path(out_dir) / name for name in folders)):
+        if folder.exists() and not folder.is_dir():
+            raise UsageError(f"output folder {folder} is a file, not a folder")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            probe = folder / f".write-check{_TMP_MARK}{os.getpid()}"
+            probe.touch()
+            probe.unlink()
+        except OSError as exc:
+            raise UsageError(f"cannot write the output folder {folder} ({os_error_text(exc)}); "
+                             "give an OUT this user may write") from None
 
 
 def remove_stale_temporaries(runs_dir: Path, alive: Callable[[int], bool] | None = None) -> list[Path]:

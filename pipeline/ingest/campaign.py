@@ -18,12 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline import __version__
-from pipeline.errors import InputError
+from pipeline.errors import InputError, UsageError, isolated, os_error_text
 from pipeline.ingest.calibrate import calibrate_logs
 from pipeline.ingest.registry import LogSpec, read_log
 from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifest
 from pipeline.run import RawLog, Run, Source
-from pipeline.store import read_fingerprint, remove_stale_temporaries, run_path, write_run
+from pipeline.store import (
+    check_writable,
+    read_fingerprint,
+    remove_stale_temporaries,
+    run_path,
+    write_run,
+)
 
 #: bumped when what ingest writes changes (its options, or a rule such as the video's depth
 #: rule); part of the fingerprint
@@ -60,6 +66,28 @@ def discover_runs(campaign_dir: Path, exclude: Path | None = None) -> Iterator[P
         yield path
 
 
+def campaign_runs(campaign_dir: Path, exclude: Path | None = None) -> list[Path]:
+    """The run folders of a campaign (:func:`discover_runs`), checked to be a campaign at all.
+
+    Raises
+    ------
+    UsageError
+        The folder is a run folder (run.toml at its top), holds no run folder, or cannot be read.
+    """
+    campaign_dir = Path(campaign_dir)
+    if (campaign_dir / "run.toml").is_file():
+        raise UsageError(f"{campaign_dir} is a run folder (it has run.toml at its top), not a campaign: "
+                         f"give the campaign folder that holds the run folders, such as {campaign_dir.resolve().parent}")
+    try:
+        folders = list(discover_runs(campaign_dir, exclude=exclude))
+    except OSError as exc:
+        raise UsageError(f"cannot read the campaign folder ({os_error_text(exc)})") from None
+    if not folders:
+        raise UsageError(f"{campaign_dir} holds no run folders: a campaign is a folder with one sub-folder "
+                         "per run, each holding its run.toml (and, optionally, campaign.toml at the top)")
+    return folders
+
+
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
     """sha256 of a file; of a folder (numbered frames): of its files' relative names and bytes."""
     digest = hashlib.sha256()
@@ -88,26 +116,23 @@ def ingest_campaign(
         Called with each run's outcome as soon as it is known (progress output).
     """
     campaign_dir, out_dir = Path(campaign_dir), Path(out_dir)
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    folders = campaign_runs(campaign_dir, exclude=out_dir)
+    check_writable(out_dir, ("runs",))
     remove_stale_temporaries(out_dir / "runs")
     outcomes: list[RunOutcome] = []
-    try:
-        defaults = load_campaign_defaults(campaign_dir)
-    except InputError as exc:  # a broken campaign.toml fails every run, each with the message
-        defaults = exc
-    folders = list(discover_runs(campaign_dir, exclude=out_dir))
+    # a broken campaign.toml fails every run, each with the message
+    defaults, broken = isolated(lambda: load_campaign_defaults(campaign_dir), stage="ingest", run_id="campaign",
+                                out_dir=out_dir)
     if only is not None:
         unknown = sorted(set(only) - {p.name for p in folders})
         folders = [p for p in folders if p.name in only]
         outcomes += [RunOutcome(r, "failed", f"no run folder {r!r} in {campaign_dir}") for r in unknown]
     for folder in folders:
         start = time.perf_counter()
-        try:
-            if isinstance(defaults, InputError):
-                raise defaults
-            outcome = ingest_run(load_run_manifest(folder, campaign_dir, defaults), out_dir, force=force)
-        except InputError as exc:
-            outcome = RunOutcome(folder.name, "failed", str(exc))
+        outcome, error = (None, broken) if broken else isolated(
+            lambda folder=folder: ingest_run(load_run_manifest(folder, campaign_dir, defaults), out_dir, force=force),
+            stage="ingest", run_id=folder.name, out_dir=out_dir)
+        outcome = outcome or RunOutcome(folder.name, "failed", error)
         outcome.seconds = time.perf_counter() - start
         outcomes.append(outcome)
         if report:
@@ -136,7 +161,7 @@ def ingest_run(manifest: Manifest, out_dir: Path, *, force: bool = False) -> Run
             if fingerprint == old_fingerprint:
                 return RunOutcome(manifest.run_id, "skipped", "unchanged inputs")
         logs, channels, flags, alignment = read_and_calibrate(manifest, specs, paths)
-        video_result, video_error = _video(manifest, channels, flags)
+        video_result, video_error = _video(manifest, channels, flags, out_dir)
         run = Run(
             run_id=manifest.run_id,
             channels=channels,
@@ -171,8 +196,11 @@ def ingest_run(manifest: Manifest, out_dir: Path, *, force: bool = False) -> Run
     return RunOutcome(manifest.run_id, "done", summary)
 
 
-def _video(manifest: Manifest, channels, flags: list[str]):
-    """The run's video analysis, or why there is none (flags ``no_video``, ``video_failed``)."""
+def _video(manifest: Manifest, channels, flags: list[str], out_dir: Path | None = None):
+    """The run's video analysis, or why there is none (flags ``no_video``, ``video_failed``).
+
+    Whatever fails in the analysis (a bad video, an OS error, a defect) loses the video only,
+    never the sensor records."""
     if manifest.video_error:  # a [video] table the manifest check set aside
         flags.append("video_failed")
         return None, manifest.video_error
@@ -181,11 +209,11 @@ def _video(manifest: Manifest, channels, flags: list[str]):
         return None, ""
     from pipeline.video.analysis import analyse_run_video
 
-    try:
-        result = analyse_run_video(manifest, channels)
-    except InputError as exc:  # a bad video loses the video only, never the sensor records
+    result, error = isolated(lambda: analyse_run_video(manifest, channels), stage="video",
+                             run_id=manifest.run_id, out_dir=out_dir)
+    if error:
         flags.append("video_failed")
-        return None, str(exc)
+        return None, error
     flags += [f for f in result.flags if f not in flags]
     return result, ""
 

@@ -6,8 +6,8 @@
   package version and ingest options), the reduce options in effect, the package version and
   :data:`REDUCE_VERSION`. A run whose ``/reduced`` holds the same fingerprint is skipped
   (``--force`` redoes it).
-* **Isolation**: a run that fails (an :class:`InputError` such as v = 0, or a file that cannot
-  be read) is reported with its message; its run file, with any earlier ``/reduced``, is left
+* **Isolation**: a run that fails (an :class:`InputError` such as v = 0, a file that cannot
+  be read, or a defect: :func:`pipeline.errors.isolated`) is reported with its message; its run file, with any earlier ``/reduced``, is left
   as it was, and the others go on. The CLI exits 1 when any run failed.
 * **Tables**: ``results.csv`` has one row per run file in ``OUT/runs``: the values of its
   ``/reduced``; a run without one has its identity columns only and the flag ``not_reduced``;
@@ -28,7 +28,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline import __version__
-from pipeline.errors import InputError
+from pipeline.errors import isolated
 from pipeline.ingest.campaign import RunOutcome
 from pipeline.reduce import campaign_view
 from pipeline.reduce.flow import barrier_geometry
@@ -43,7 +43,7 @@ from pipeline.reduce.results import (
     write_reduced,
     write_text_if_changed,
 )
-from pipeline.store import read_run, read_run_header, remove_stale_temporaries
+from pipeline.store import check_writable, read_run, read_run_header, remove_stale_temporaries
 
 #: Bump when the reduction's rules change, so every run is redone.
 REDUCE_VERSION = 1
@@ -103,17 +103,19 @@ def reduce_one(path: Path, *, force: bool = False) -> RunOutcome:
     fingerprint = reduce_fingerprint(input_fingerprint, manifest)
     if not force and reduced_fingerprint(path) == fingerprint:
         return RunOutcome(run_id, "skipped", "unchanged inputs")
-    try:
-        run = read_run(path)
+
+    def reduce_and_write() -> ReducedRun:
+        try:
+            run = read_run(path)
+        except (OSError, KeyError) as exc:  # a damaged or foreign file: what ingest wrote is gone
+            raise OSError(f"{path}: cannot read the run file ({exc}); ingest the run again") from exc
         reduced = reduce_run(run, file=shown)
         write_reduced(path, reduced, fingerprint)
-    except InputError as exc:
-        return RunOutcome(run_id, "failed", str(exc))
-    except (OSError, KeyError) as exc:
-        return RunOutcome(run_id, "failed", f"{path}: cannot read or write the run file ({exc}); ingest the run again")
-    except Exception as exc:  # noqa: BLE001 - one run's unexpected failure must not stop the campaign
-        return RunOutcome(run_id, "failed", f"unexpected error while reducing ({type(exc).__name__}: {exc}); "
-                          "please report it with the run file")
+        return reduced
+
+    reduced, error = isolated(reduce_and_write, stage="reduce", run_id=run_id, out_dir=path.parent.parent)
+    if error:
+        return RunOutcome(run_id, "failed", error)
     return RunOutcome(run_id, "done", _summary_text(reduced))
 
 
@@ -172,6 +174,7 @@ def reduce_campaign(
     ReduceReport
     """
     out_dir = Path(out_dir)
+    check_writable(out_dir)
     result = ReduceReport()
     if (out_dir / "runs").is_dir():
         remove_stale_temporaries(out_dir / "runs")

@@ -39,7 +39,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline import __version__
-from pipeline.errors import InputError
+from pipeline.errors import InputError, internal_error, isolated
 from pipeline.ingest.campaign import RunOutcome
 from pipeline.reduce.results import (
     RESULTS_COLUMNS,
@@ -231,25 +231,26 @@ def replica_label(run_id: str, replica: int, replicas: int) -> str:
 
 def _finish_run(path: Path, spec: dict[str, Any], fingerprint: str, results: list[Any]) -> tuple[str, str]:
     """Reduce a run's replicas, check their approach flow and write ``/dem``: (status, message)."""
+    out_dir = path.parent.parent
     for result in results:
-        message = _failure_message(result)
+        message = _failure_message(result, path.stem, out_dir)
         if message is not None:
             return "failed", message
-    try:
-        reduced_all = [reduce_replicate(spec["manifest"], result) for result in results]
+
+    def reduce_and_write() -> str:
+        try:
+            reduced_all = [reduce_replicate(spec["manifest"], result) for result in results]
+        except InputError as exc:
+            raise InputError(exc.file, exc.field, f"DEM replicate could not be reduced: {exc.message}") from exc
         summary = replicas_record(spec, results, [reduced for _, reduced in reduced_all])
         run, reduced = reduced_all[0]
         if not summary["approach_ok"] and "dem_approach_mismatch" not in run.flags:
             run.flags.append("dem_approach_mismatch")
         write_dem(path, results[0], run, reduced, fingerprint, replicas=summary)
-        return "done", summary_text(results, summary)
-    except InputError as exc:
-        return "failed", f"DEM replicate could not be reduced: {exc}"
-    except OSError as exc:
-        return "failed", f"{path}: cannot write /dem ({exc})"
-    except Exception as exc:  # noqa: BLE001 - one run's unexpected failure must not stop the campaign
-        return "failed", (f"unexpected error while reducing the DEM replicate "
-                          f"({type(exc).__name__}: {exc}); please report it with the run file")
+        return summary_text(results, summary)
+
+    text, error = isolated(reduce_and_write, stage="dem", run_id=path.stem, out_dir=out_dir)
+    return ("failed", error) if error else ("done", text)
 
 
 def replicas_record(spec: dict[str, Any], results: list[dict[str, Any]], reduced: list[Any]) -> dict[str, Any]:
@@ -272,11 +273,11 @@ def replicas_record(spec: dict[str, Any], results: list[dict[str, Any]], reduced
             "wall_s": float(sum(r["wall_s"] for r in rows))}
 
 
-def _failure_message(result: Any) -> str | None:
+def _failure_message(result: Any, run_id: str, out_dir: Path) -> str | None:
     if isinstance(result, InputError | ReplicateError):
         return str(result)
-    if isinstance(result, BaseException):
-        return f"DEM replicate failed ({type(result).__name__}: {result})"
+    if isinstance(result, BaseException):  # raised in this process: its traceback is kept
+        return f"DEM replicate failed: {internal_error(result, stage='dem', run_id=run_id, out_dir=out_dir)}"
     if not isinstance(result, dict):  # a task runner's failure, e.g. pipeline.scaleout.TaskFailure
         kind, message = getattr(result, "error_type", ""), getattr(result, "message", str(result))
         return message if kind == ReplicateError.__name__ else f"DEM replicate failed ({kind}: {message})"
@@ -338,15 +339,18 @@ def dem_campaign(
             report(outcome)
 
     todo: list[tuple[Path, dict[str, Any], str]] = []
-    for path in paths:
+    def spec_of(path: Path) -> tuple[dict[str, Any], str]:
         try:
-            spec, fingerprint = run_spec(path, scale=scale)
-        except InputError as exc:
-            emit(RunOutcome(path.stem, "failed", str(exc)))
-            continue
+            return run_spec(path, scale=scale)
         except (OSError, ValueError, KeyError) as exc:
-            emit(RunOutcome(path.stem, "failed", f"{path}: cannot read the run file ({exc}); ingest the run again"))
+            raise OSError(f"{path}: cannot read the run file ({exc}); ingest the run again") from exc
+
+    for path in paths:
+        found, error = isolated(lambda path=path: spec_of(path), stage="dem", run_id=path.stem, out_dir=out_dir)
+        if error:
+            emit(RunOutcome(path.stem, "failed", error))
             continue
+        spec, fingerprint = found
         if not force and dem_fingerprint_of(path) == fingerprint:
             emit(RunOutcome(path.stem, "skipped", "unchanged inputs"))
             continue

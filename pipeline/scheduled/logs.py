@@ -18,7 +18,9 @@ each file small; prune old days yourself if you must (``find OUT/logs -name '*.l
 """
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -99,3 +101,26 @@ class RunLog:
     def outcome(self, stage: str, outcome) -> str:
         """Log a :class:`~pipeline.ingest.campaign.RunOutcome` of a stage."""
         return self.event(stage, outcome.run_id, outcome.status, outcome.message, outcome.seconds)
+
+
+#: The log of the invocation in progress (set by :func:`active`), so that what a stage records
+#: on its own (a traceback, a warning) carries that invocation's id.
+_ACTIVE: RunLog | None = None
+
+
+@contextlib.contextmanager
+def active(log: RunLog) -> Iterator[RunLog]:
+    """Make ``log`` the one :func:`current_log` returns for its OUT during the block."""
+    global _ACTIVE
+    previous, _ACTIVE = _ACTIVE, log
+    try:
+        yield log
+    finally:
+        _ACTIVE = previous
+
+
+def current_log(out_dir: Path) -> RunLog:
+    """The active log when it is OUT's, else a new one for OUT (a new invocation id)."""
+    if _ACTIVE is not None and _ACTIVE.out_dir.resolve() == Path(out_dir).resolve():
+        return _ACTIVE
+    return RunLog(out_dir)

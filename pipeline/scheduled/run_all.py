@@ -20,9 +20,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.errors import INTERRUPTED
+from pipeline.ingest.campaign import campaign_runs
 from pipeline.progress import Progress
 from pipeline.scheduled.lock import Holder, LockHeld, RunLock
-from pipeline.scheduled.logs import RunLog, invocation_id
+from pipeline.scheduled.logs import LOG_DIR, RunLog, active, invocation_id
 from pipeline.scheduled.stages import (
     REDUCE,
     ProgressFactory,
@@ -33,7 +35,7 @@ from pipeline.scheduled.stages import (
     run_report,
 )
 from pipeline.scheduled.steps import StepProgress
-from pipeline.store import remove_stale_temporaries
+from pipeline.store import check_writable, remove_stale_temporaries
 
 EXIT_OK, EXIT_RUN_FAILED = 0, 1
 
@@ -74,26 +76,42 @@ class RunSummary:
         return any(s.wrote for s in self.stages)
 
     @property
+    def stopped(self) -> list[StageResult]:
+        """The stages that failed as a whole (the report build, or a stage beyond its runs)."""
+        return [s for s in self.stages if s.status == "failed"]
+
+    @property
     def exit_code(self) -> int:
-        """0 all good; 1 some run failed or the report build failed."""
-        return EXIT_RUN_FAILED if self.failed or self.report_failed else EXIT_OK
+        """0 all good; 1 some run failed, or a stage (the report build) failed."""
+        return EXIT_RUN_FAILED if self.failed or self.stopped else EXIT_OK
 
     def text(self) -> str:
-        """The one-line summary (also the log's ``run summary`` line)."""
+        """The one-line summary (also the log's ``run summary`` line).
+
+        Every run is counted once: failed (in any stage), else redone (in any stage), else
+        unchanged; so the counts add up to the runs seen.
+        """
         runs = {o.run_id for s in self.stages for o in s.outcomes}
-        redone = {o.run_id for s in self.stages for o in s.outcomes if o.status in ("done", "partial")}
         failed = sorted({o.run_id for _, o in self.failed})
+        redone = {o.run_id for s in self.stages for o in s.outcomes if o.status in ("done", "partial")} - set(failed)
         unchanged = len(runs - redone - set(failed))
-        if not self.wrote:
-            text = f"nothing to do: inputs unchanged, {unchanged} runs up to date"
+        if not self.wrote and not failed and not self.stopped:
+            text = f"nothing to do: inputs unchanged, {_runs(unchanged)} up to date"
         else:
-            text = f"{len(redone)} runs redone, {unchanged} unchanged"
+            text = f"{_runs(len(redone))} redone, {unchanged} unchanged"
         report = next((s for s in self.stages if s.name == "report"), None)
         if report is not None:
             text += f"; report {report.status}"
+        stopped = [s.name for s in self.stopped if s.name != "report"]
+        if stopped:
+            text += f"; stopped: {', '.join(stopped)}"
         if failed:
-            text += f"; {len(failed)} runs failed: {', '.join(failed)}"
+            text += f"; {_runs(len(failed))} failed: {', '.join(failed)}"
         return text + f"; exit {self.exit_code}"
+
+
+def _runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
 
 
 def _stale_text(holder: Holder) -> str:
@@ -150,6 +168,8 @@ def run_campaign(
     """
     start = time.perf_counter()
     campaign, out = Path(campaign), Path(out)
+    campaign_runs(campaign, exclude=out)  # before anything is written: a usage error names the fault
+    check_writable(out, (LOG_DIR,))
     invocation = invocation_id()
     log = RunLog(out, invocation)
     notify = notify or (lambda text: None)
@@ -165,23 +185,27 @@ def run_campaign(
         log.event("lock", "-", "busy", str(exc))
         raise
     summary = RunSummary(invocation, stale=lock.stale)
-    try:
-        if lock.stale is not None:
-            notify(log.event("lock", "-", "taken-over", _stale_text(lock.stale)).split("\t")[-1])
-        log.event("run", "-", "start", f"campaign {campaign.resolve()} out {out.resolve()} runs "
-                  f"{' '.join(only) if only else 'all'}{' force' if force else ''} version {__version__}")
-        removed = [p for d in (out, out / "report") if d.is_dir() for p in remove_stale_temporaries(d)]
-        if removed:
-            log.event("run", "-", "cleanup", f"removed {len(removed)} temporaries of killed writers: "
-                      + ", ".join(p.name for p in removed))
-        summary.stages.append(run_ingest(campaign, out, only, force, log, progress))
-        for stage in (REDUCE, *stages):
-            summary.stages.append(run_per_run_stage(stage, out, only, force, log, progress))
-        if report:
-            failures = {o.run_id: f"{name}: {o.message}" for name, o in summary.failed}
-            summary.stages.append(run_report(campaign, out, failures, force, log, steps))
-        summary.seconds = time.perf_counter() - start
-        log.event("run", "-", "summary", summary.text(), summary.seconds)
-    finally:
-        lock.release()
+    with active(log):  # what the stages record on their own carries this invocation's id
+        try:
+            if lock.stale is not None:
+                notify(log.event("lock", "-", "taken-over", _stale_text(lock.stale)).split("\t")[-1])
+            log.event("run", "-", "start", f"campaign {campaign.resolve()} out {out.resolve()} runs "
+                      f"{' '.join(only) if only else 'all'}{' force' if force else ''} version {__version__}")
+            removed = [p for d in (out, out / "report") if d.is_dir() for p in remove_stale_temporaries(d)]
+            if removed:
+                log.event("run", "-", "cleanup", f"removed {len(removed)} temporaries of killed writers: "
+                          + ", ".join(p.name for p in removed))
+            summary.stages.append(run_ingest(campaign, out, only, force, log, progress))
+            for stage in (REDUCE, *stages):
+                summary.stages.append(run_per_run_stage(stage, out, only, force, log, progress))
+            if report:
+                failures = {o.run_id: f"{name}: {o.message}" for name, o in summary.failed}
+                summary.stages.append(run_report(campaign, out, failures, force, log, steps))
+            summary.seconds = time.perf_counter() - start
+            log.event("run", "-", "summary", summary.text(), summary.seconds)
+        except KeyboardInterrupt:  # the outputs are intact (atomic writes); the next run goes on
+            log.event("run", "-", "interrupted", INTERRUPTED, time.perf_counter() - start)
+            raise
+        finally:
+            lock.release()
     return summary

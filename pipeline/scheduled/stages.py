@@ -12,7 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pipeline.ingest.campaign import RunOutcome, discover_runs, ingest_campaign
+from pipeline.errors import isolated
+from pipeline.ingest.campaign import RunOutcome, campaign_runs, ingest_campaign
 from pipeline.reduce.stage import reduce_campaign, run_files
 from pipeline.scheduled.logs import RunLog
 from pipeline.scheduled.state import report_fingerprint, report_is_current, write_state
@@ -33,7 +34,8 @@ class StageResult:
     wrote : bool
         Whether the stage changed anything in OUT.
     status : str
-        For the report: ``built``, ``unchanged``, ``skipped`` or ``failed``; else ``ran``.
+        For the report: ``built``, ``unchanged`` or ``failed``; else ``ran``, or ``failed``
+        when the stage stopped as a whole (its note says why).
     note : str
         What to tell the user beyond the outcomes (e.g. why the report was skipped).
     seconds : float
@@ -54,7 +56,7 @@ class StageResult:
 
 @dataclass(frozen=True)
 class Stage:
-    """A per-run stage run after reduce: the hook for the DEM replicate (issue 8, item 5).
+    """A per-run stage run after reduce: the hook for the DEM replicate.
 
     ``func(out_dir, *, only, force, report)`` must do the stage's runs incrementally and return
     a list of :class:`~pipeline.ingest.campaign.RunOutcome` (``report`` is called with each as
@@ -88,14 +90,34 @@ def _finish(result: StageResult, log: RunLog, start: float) -> StageResult:
 def run_ingest(campaign: Path, out: Path, only, force: bool, log: RunLog, progress: ProgressFactory) -> StageResult:
     """Ingest the campaign's runs (those in ``only``) into ``OUT/runs``."""
     start = time.perf_counter()
-    total = len(only) if only else sum(1 for _ in discover_runs(campaign, exclude=out))
-    bar, report = _runner("ingest", total, log, progress)
+    total = len(only) if only else len(campaign_runs(campaign, exclude=out))
+    result = StageResult("ingest")
+    value = _guarded(result, lambda report: ingest_campaign(campaign, out, only=only, force=force, report=report),
+                     out, _runner("ingest", total, log, progress))
+    if value is not None:
+        result.outcomes = value
+    result.wrote = any(o.status in ("done", "partial") for o in result.outcomes)
+    return _finish(result, log, start)
+
+
+def _guarded(result: StageResult, func: Callable, out: Path, runner) -> object | None:
+    """Call a stage's ``func(report)``; when the stage fails as a whole (beyond its runs, which
+    it isolates itself), keep the outcomes reported so far and say why in ``result``."""
+    bar, report = runner
+    reported: list[RunOutcome] = []
+
+    def keep(outcome: RunOutcome) -> None:
+        reported.append(outcome)
+        report(outcome)
+
     try:
-        outcomes = ingest_campaign(campaign, out, only=only, force=force, report=report)
+        value, error = isolated(lambda: func(keep), stage=result.name, run_id="-", out_dir=out)
     finally:
         bar.close()
-    wrote = any(o.status in ("done", "partial") for o in outcomes)
-    return _finish(StageResult("ingest", outcomes, wrote), log, start)
+    if error:
+        result.outcomes, result.status, result.note = reported, "failed", f"{result.name} stopped: {error}"
+        return None
+    return value
 
 
 def run_per_run_stage(stage: Stage, out: Path, only, force: bool, log: RunLog,
@@ -109,11 +131,10 @@ def run_per_run_stage(stage: Stage, out: Path, only, force: bool, log: RunLog,
     if not paths:
         result.note = f"no run files in {out / 'runs'}"
         return _finish(result, log, start)
-    bar, report = _runner(stage.name, len(only) if only is not None else len(paths), log, progress)
-    try:
-        value = stage.func(out, only=only, force=force, report=report)
-    finally:
-        bar.close()
+    value = _guarded(result, lambda report: stage.func(out, only=only, force=force, report=report), out,
+                     _runner(stage.name, len(only) if only is not None else len(paths), log, progress))
+    if value is None:
+        return _finish(result, log, start)
     result.outcomes = list(getattr(value, "outcomes", value))
     written = getattr(value, "written", {})
     result.wrote = any(o.status in ("done", "partial") for o in result.outcomes) or any(written.values())
@@ -136,22 +157,23 @@ def run_report(campaign: Path, out: Path, failures: dict[str, str], force: bool,
     if not force and report_is_current(out, fingerprint):
         result.note = "up to date, inputs unchanged"
     else:
-        try:
+        bar = steps("report")
+
+        def build():
             from pipeline.report import build_report
-        except Exception as exc:  # noqa: BLE001 - the report stage is optional here
-            result.status, result.note = "skipped", f"report not built: pipeline.report cannot be imported ({type(exc).__name__}: {exc})"
+
+            return build_report(out, campaign_dir=campaign, progress=bar.line)
+
+        try:  # a report failure must not hide the runs' outcomes
+            built, error = isolated(build, stage="report", run_id="-", out_dir=out)
+        finally:
+            bar.close()
+        if error:
+            result.status, result.note = "failed", f"report build failed ({error}); the earlier report, if any, is kept"
         else:
-            bar = steps("report")
-            try:
-                built = build_report(out, campaign_dir=campaign, progress=bar.line)
-            except Exception as exc:  # noqa: BLE001 - a report failure must not hide the runs' outcomes
-                result.status, result.note = "failed", f"report build failed ({type(exc).__name__}: {exc}); the earlier report, if any, is kept"
-            else:
-                write_state(out, {"report_fingerprint": fingerprint})
-                result.status, result.wrote = "built", True
-                result.note = f"wrote {built.html_path} and {built.pdf_path} ({built.pdf_pages} pages)"
-            finally:
-                bar.close()
+            write_state(out, {"report_fingerprint": fingerprint})
+            result.status, result.wrote = "built", True
+            result.note = f"wrote {built.html_path} and {built.pdf_path} ({built.pdf_pages} pages)"
     result.seconds = time.perf_counter() - start
     log.event("report", "-", result.status, result.note, result.seconds)
     return result

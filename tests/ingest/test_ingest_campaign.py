@@ -211,3 +211,90 @@ def test_kill_during_ingest_leaves_no_half_written_file(tmp_path):
     assert subprocess.run(cmd, env=env, capture_output=True).returncode == 0
     assert _valid_h5_files(runs) == [f"K{i}.h5" for i in range(6)]
     assert not [name for name in os.listdir(runs) if name.startswith(".")]
+
+
+def test_a_defect_in_one_run_fails_it_alone_with_its_traceback_kept(campaign, tmp_path, capsys, monkeypatch):
+    """A defect (here injected into calibration for one run) is that run's failure: the others
+    are ingested, the summary is printed, the traceback is kept beside OUT, exit 1."""
+    from pipeline.ingest import campaign as ingest_module
+
+    real = ingest_module.calibrate_logs
+
+    def defective(sensors, logs, display_path, files):
+        if display_path.startswith("R-lvm"):
+            return {}["no such key"]  # a KeyError deep in the stage, as a real defect would be
+        return real(sensors, logs, display_path, files)
+
+    monkeypatch.setattr(ingest_module, "calibrate_logs", defective)
+    out = tmp_path / "out"
+    assert _ingest(campaign, out) == 1
+    captured = capsys.readouterr()
+    assert "ingest: 2 done, 0 unchanged (skipped), 1 failed" in captured.out
+    failed = [line for line in captured.err.splitlines() if "FAILED" in line]
+    assert len(failed) == 1 and "FAILED R-lvm: internal error: KeyError: 'no such key'" in failed[0]
+    assert "Traceback" not in captured.err
+    trace = out / "logs" / "R-lvm-ingest-traceback.txt"
+    assert str(trace) in failed[0]
+    text = trace.read_text()
+    assert "Traceback (most recent call last)" in text and "in defective" in text
+    day_log = "".join(p.read_text() for p in (out / "logs").glob("pipeline-run-*.log"))
+    assert "\tingest\tR-lvm\ttraceback\t" in day_log and "in defective" in day_log
+    assert sorted(p.name for p in (out / "runs").glob("*.h5")) == ["R-csv.h5", "R-tdms.h5"]
+
+
+def test_a_defect_in_the_video_analysis_loses_the_video_only(tmp_path, capsys, monkeypatch):
+    from pipeline.synthetic.campaign import campaign_run_ids, write_example_campaign
+    from pipeline.video import analysis
+
+    run_id = campaign_run_ids()[0]
+    write_example_campaign(tmp_path / "c", runs=[run_id])
+    monkeypatch.setattr(analysis, "analyse_run_video", lambda manifest, channels: 1 / 0)
+    assert _ingest(tmp_path / "c", tmp_path / "out") == 1
+    err = capsys.readouterr().err
+    assert f"PARTLY DONE {run_id}:" in err and "video not analysed: internal error: ZeroDivisionError" in err
+    run = read_run(tmp_path / "out" / "runs" / f"{run_id}.h5")
+    assert "video_failed" in run.flags and run.channels  # the sensor records are kept
+    assert (tmp_path / "out" / "logs" / f"{run_id}-video-traceback.txt").is_file()
+
+
+def test_an_os_error_of_one_run_is_a_clear_message_naming_the_path(campaign, tmp_path, capsys):
+    """A name the file system refuses (ENAMETOOLONG) fails that run alone, without a traceback."""
+    long_name = "d" * 300 + ".csv"
+    _edit_toml('file = "daq.csv"', f'file = "{long_name}"')(campaign / "R-csv")
+    assert _ingest(campaign, tmp_path / "out") == 1
+    captured = capsys.readouterr()
+    assert "2 done, 0 unchanged (skipped), 1 failed" in captured.out
+    failed = [line for line in captured.err.splitlines() if "FAILED" in line]
+    assert len(failed) == 1 and failed[0].startswith("  FAILED R-csv:") and "d" * 40 in failed[0]
+    assert "internal error" not in failed[0] and "Traceback" not in captured.err
+
+
+@pytest.mark.parametrize("where", ["run folder", "empty folder", "only hidden folders"])
+def test_a_folder_that_is_no_campaign_is_a_usage_error(tmp_path, capsys, where):
+    root = tmp_path / "c"
+    if where == "run folder":
+        write_csv_run(tmp_path, "c")
+        expected = "is a run folder (it has run.toml at its top)"
+    else:
+        root.mkdir()
+        if where == "only hidden folders":
+            (root / ".git").mkdir()
+            (root / "_notes").mkdir()
+        expected = "holds no run folders"
+    assert _ingest(root, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pipeline ingest: ") and expected in err, err
+    assert not (tmp_path / "out").exists()  # nothing written for a usage error
+
+
+@pytest.mark.parametrize("blocker", ["OUT", "OUT/runs"])
+def test_an_out_that_cannot_be_written_is_a_usage_error(campaign, tmp_path, capsys, blocker):
+    """A file where OUT or OUT/runs should be (this works as root too, unlike a chmod)."""
+    out = tmp_path / "out"
+    blocked = tmp_path / blocker.replace("OUT", "out")
+    blocked.parent.mkdir(parents=True, exist_ok=True)
+    blocked.write_text("not a folder")
+    assert _ingest(campaign, out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"output folder {blocked} is a file, not a folder" in err, err
+    assert "Traceback" not in err

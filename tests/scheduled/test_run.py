@@ -60,7 +60,7 @@ def test_failed_runs_give_exit_1_and_are_listed(campaign_copy, tmp_path, capsys)
     result = run_campaign(campaign_copy, out, report=False)
     assert result.exit_code == 1
     assert [o.run_id for _, o in result.failed] == [RUNS[0]]
-    assert f"1 runs failed: {RUNS[0]}" in result.text()
+    assert f"1 run failed: {RUNS[0]}" in result.text()
     assert sorted(p.stem for p in run_files(out)) == sorted(RUNS[1:])  # the others are done
     assert f"\tingest\t{RUNS[0]}\tfailed\t" in log_text(out)
 
@@ -106,3 +106,84 @@ def test_usage_errors_exit_2(tmp_path):
     with pytest.raises(SystemExit) as info:
         cli.main(["run", str(tmp_path), "--out", str(tmp_path / "out"), "--wait", "-1"])
     assert info.value.code == 2
+
+
+def test_a_defect_in_reduce_fails_that_run_alone(example_campaign, tmp_path, monkeypatch):
+    from pipeline.reduce import stage as reduce_stage
+
+    real = reduce_stage.reduce_run
+
+    def defective(run, file):
+        if run.run_id == RUNS[0]:
+            raise RuntimeError("a defect")
+        return real(run, file=file)
+
+    monkeypatch.setattr(reduce_stage, "reduce_run", defective)
+    out = tmp_path / "out"
+    result = run_campaign(example_campaign, out, report=False)
+    reduce = result.stages[1]
+    assert {o.run_id: o.status for o in reduce.outcomes} == {RUNS[0]: "failed", RUNS[1]: "done"}
+    message = next(o.message for o in reduce.outcomes if o.failed)
+    assert message.startswith("internal error: RuntimeError: a defect (traceback in ")
+    assert "in defective" in (out / "logs" / f"{RUNS[0]}-reduce-traceback.txt").read_text()
+    assert result.exit_code == 1 and f"1 run redone, 0 unchanged; 1 run failed: {RUNS[0]}" in result.text()
+    log = log_text(out)
+    # the traceback line carries this invocation's id, like the run's other lines
+    assert f"\t{result.invocation}\treduce\t{RUNS[0]}\ttraceback\t" in log
+    assert f"\t{result.invocation}\treduce\t{RUNS[0]}\tfailed\t" in log
+
+
+def test_a_stage_that_raises_never_becomes_a_usage_error(example_campaign, tmp_path, capsys, monkeypatch):
+    """A ValueError out of a stage (here the DEM hook) fails that stage; the report is still
+    built, the summary printed, exit 1 (not 2, which is for usage errors)."""
+    def broken(out_dir, *, only, force, report):
+        report(RunOutcome(RUNS[0], "done", "replicated"))
+        raise ValueError("bad value inside the stage")
+
+    monkeypatch.setattr(cli_run, "dem_stage", lambda args: Stage("dem", broken))
+    out = tmp_path / "out"
+    assert cli.main(["run", str(example_campaign), "--out", str(out), "--dem"]) == 1
+    captured = capsys.readouterr()
+    assert "dem stopped: internal error: ValueError: bad value inside the stage" in captured.out
+    assert "report: built" in captured.out and "stopped: dem" in captured.out
+    assert f"run: {len(RUNS)} runs redone" in captured.out and "; exit 1 [" in captured.out
+    assert "Traceback" not in captured.err and (out / "logs" / "dem-traceback.txt").is_file()
+
+
+def test_a_bad_scheduler_address_is_refused_where_it_is_parsed(example_campaign, tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["run", str(example_campaign), "--out", str(tmp_path / "out"), "--dem",
+                  "--scheduler", "host:8786"])
+    assert info.value.code == 2 and "tcp://host:8786" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_dem_replicates_that_raise_fail_their_runs_alone(example_campaign, tmp_path):
+    """The DEM stage's per-run isolation, with a task runner whose tasks raise (no simulation)."""
+    from pipeline.replicate.stage import dem_campaign
+
+    out = tmp_path / "out"
+    run_campaign(example_campaign, out, report=False)
+
+    def raising(func, specs, labels, on_done):
+        for index, label in enumerate(labels):
+            on_done(index, label, ZeroDivisionError(f"in {label}"))
+
+    outcomes = dem_campaign(out, run_task=raising)
+    assert sorted(o.run_id for o in outcomes if o.status == "failed") == sorted(RUNS)
+    for outcome in outcomes:
+        assert outcome.message.startswith("DEM replicate failed: internal error: ZeroDivisionError: in ")
+        assert (out / "logs" / f"{outcome.run_id}-dem-traceback.txt").is_file()
+
+
+@pytest.mark.parametrize("where", ["empty", "run folder"])
+def test_no_campaign_is_a_usage_error_before_anything_is_written(tmp_path, capsys, where):
+    campaign = tmp_path / "c"
+    campaign.mkdir()
+    if where == "run folder":
+        (campaign / "run.toml").write_text('schema = "flume-run/1"\n')
+    assert cli.main(["run", str(campaign), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pipeline run: ") and err.count("\n") == 1
+    assert ("holds no run folders" if where == "empty" else "is a run folder") in err
+    assert not (tmp_path / "out").exists()
