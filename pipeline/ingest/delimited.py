@@ -78,8 +78,10 @@ _SNIFF_BYTES = 4096
 MISSING_VALUES = ["", "nan", "NaN", "NAN", "-nan", "-NaN"]
 #: Relative spread of time steps below which a time column counts as uniformly sampled.
 _UNIFORM_RTOL = 1e-6
-#: Whitespace; a line of only these (the delimiter aside) is blank and skipped.
-_WHITESPACE = " \t\r\n\f\v"
+#: Whitespace; a line of only these (the delimiter aside) is blank and skipped. Not form feed
+#: or vertical tab: pandas' C parser reads a line of those as a row (padded with NaN), so they
+#: are a row here too, and an error for having too few fields.
+_WHITESPACE = " \t\r\n"
 
 #: Take the fast path (module docstring) where it applies; False: always the pandas path.
 FAST_PATH = True

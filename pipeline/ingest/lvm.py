@@ -6,8 +6,16 @@ and the files written by LabVIEW (see the lvm_read test files):
 
 - Text, UTF-8 or else Latin-1. The *file header* runs from the ``LabVIEW Measurement`` line to
   the first ``***End_of_Header***`` line; each of its lines is a tag and a value. ``Separator``
-  (``Tab``, ``Comma``, ``Semicolon``, ``Space`` or the character itself) splits every line;
-  ``Decimal_Separator`` is ``.`` (the default, absent before LVM 2.0) or ``,``.
+  (``Tab``, ``Comma``, ``Semicolon``, ``Space`` or the character itself, which cannot be a
+  letter, digit, sign, point or quote) splits every line; ``Decimal_Separator`` is ``.`` (the
+  default, absent before LVM 2.0) or ``,``.
+- Header values are parsed strictly: a tag the reader acts on (``Decimal_Separator``,
+  ``X_Columns``, ``Time_Pref``) has one of its specified values (a value repeated in the
+  following fields, ``Time_Pref<TAB>Absolute<TAB>Absolute``, counts once; differing values are
+  an error); ``Channels`` and ``Samples`` are counts of at most 18 ASCII digits (not digits
+  that Python's ``str.isdigit`` also accepts, such as ``²``); ``X0`` and ``Delta_X`` are plain
+  decimal numbers (``inf``, ``nan``, ``1_000`` or other scripts' digits are not), and the time
+  axis they give must pass :func:`pipeline.ingest.registry.check_time_base`.
 - Then come *segments*, each a *segment header* (tags such as ``Channels``, ``Samples``,
   ``Date``, ``Time``, ``Y_Unit_Label``, ``X0``, ``Delta_X``, ending with
   ``***End_of_Header***``), a column-name line starting with ``X_Value`` and the data rows.
@@ -27,6 +35,15 @@ and the files written by LabVIEW (see the lvm_read test files):
   ``Samples`` then counts the rows of one write, not of an acquisition. Fewer rows than
   ``Samples`` flags the log ``"truncated"``. A file with more than one segment needs
   ``segment`` (1-based) in its ``[[logs]]`` entry.
+- More rows than ``Samples`` (and not a multiple of it) are kept, timed as written
+  (``X0 + k * Delta_X``), and the log is flagged ``"rows_beyond_declared"`` with the counts in
+  ``header["rows_beyond_declared"]``: the file holds more than its writer declared (rows
+  appended, or duplicated), so the times of the rows after the unexpected ones may be off by
+  the extra rows' duration. Nothing is dropped or re-timed silently; the flag goes into the
+  run's flags. With X columns the X values time every row (and ``Samples`` counts the rows of
+  one write), and a duplicated row is an error (times must increase).
+- A data row has at most one field more than the column-name line (a trailing separator);
+  a longer row is an error, found before any parser allocates its columns.
 - ``start_time`` is the segment header's ``Date`` and ``Time`` of the first channel (a naive
   :class:`~datetime.datetime`, the writer's local clock) unless ``Time_Pref`` is
   ``Relative``; a segment split off a header after the first one has none.
@@ -47,6 +64,7 @@ Nothing is written next to the raw file (unlike lvm_read, which caches a pickle 
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -70,7 +88,7 @@ from pipeline.ingest.delimited import (
     time_base,
     trim_blank_tail,
 )
-from pipeline.ingest.registry import LogSpec
+from pipeline.ingest.registry import LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".lvm",)
@@ -80,6 +98,14 @@ _END_OF_HEADER = "***End_of_Header***"
 _SEPARATORS = {"Tab": "\t", "Comma": ",", "Semicolon": ";", "Space": " "}
 #: How many lines above a segment header's end its blank separator line may lie.
 _MAX_SEGMENT_HEADER_LINES = 64
+#: File-header tags the reader acts on, and the values NI's specification gives them.
+_FILE_TAG_VALUES = {"X_Columns": ("No", "One", "Multi"), "Time_Pref": ("Absolute", "Relative")}
+#: A count (``Channels``, ``Samples``): ASCII digits, at most 18 (below 2**63).
+_COUNT = re.compile(r"[0-9]{1,18}")
+#: A header number (``X0``, ``Delta_X``) once its decimal separator is a point.
+_NUMBER = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?")
+#: Characters a ``Separator`` cannot be: they occur inside numbers, or quote.
+_NOT_SEPARATORS = set("0123456789.+-eE\"'\r\n")
 
 
 def is_lvm(path: Path) -> bool:
@@ -122,7 +148,7 @@ def _read_fast(path: Path, spec: LogSpec) -> RawLog | None:
     if found is None:
         return None
     fmt, segment, width = found
-    parsed = _parse_fast(segment, fmt.tags.get("X_Columns"), width)
+    parsed = _parse_fast(segment, fmt.x_columns, width)
     return None if parsed is None else _raw_log(path, spec, fmt, [parsed])
 
 
@@ -131,8 +157,7 @@ def _read_pandas(path: Path, spec: LogSpec) -> RawLog:
     raw = read_bytes(path)
     cursor = _Cursor(path, raw, text_encoding(raw))
     fmt = _read_format(cursor)
-    x_columns = fmt.tags.get("X_Columns")
-    parsed = [_parse_segment(seg, x_columns) for seg in _read_segments(cursor, fmt)]
+    parsed = [_parse_segment(seg, fmt.x_columns) for seg in _read_segments(cursor, fmt)]
     return _raw_log(path, spec, fmt, parsed)
 
 
@@ -166,10 +191,14 @@ def _raw_log(path: Path, spec: LogSpec, fmt: _Format, parsed: list[_Parsed]) -> 
     if truncated:
         flags.append("truncated")
         header["truncated"] = truncated
+    beyond = [b for b in (s.beyond_declared() for s in parsed) if b]
+    if beyond:
+        flags.append("rows_beyond_declared")
+        header["rows_beyond_declared"] = beyond
     first_part = rows.start == 0
     return RawLog(path=path, format="lvm", reader=reader_version("lvm", seg.columns.engine),
                   channels=channels, header=header,
-                  start_time=seg.segment.start_time(fmt.tags) if first_part else None,
+                  start_time=seg.segment.start_time(fmt) if first_part else None,
                   flags=flags, n_segments=len(parts))
 
 
@@ -235,15 +264,26 @@ class _Segment:
         text = self.value(tag, column)
         if not text:
             return None
-        try:
-            return float(text.replace(self.block.decimal, "."))
-        except ValueError:
-            raise InputError(self.block.path, tag, f"{text!r} is not a number (segment header "
-                             f"at line {self.header_line}, column {self.names[column]!r})"
-                             ) from None
+        number = text.replace(self.block.decimal, ".")
+        if not _NUMBER.fullmatch(number):
+            raise InputError(self.block.path, tag, f"{text[:40]!r} is not a number (segment "
+                             f"header at line {self.header_line}, column "
+                             f"{self.names[column]!r})")
+        return float(number)
 
-    def start_time(self, file_header: dict) -> datetime | None:
-        if file_header.get("Time_Pref", "").lower() == "relative":
+    def count(self, tag: str, column: int) -> int | None:
+        """The tag's value for a column as a count (None when empty)."""
+        text = self.value(tag, column)
+        if not text:
+            return None
+        if not _COUNT.fullmatch(text):
+            raise InputError(self.block.path, tag, f"{text[:40]!r} is not a count of at most "
+                             f"18 digits (segment header at line {self.header_line}, column "
+                             f"{self.names[column] if column < len(self.names) else column!r})")
+        return int(text)
+
+    def start_time(self, fmt: _Format) -> datetime | None:
+        if fmt.time_pref == "Relative":
             return None
         column = self.channel_columns()[0]
         return _timestamp(self.value("Date", column), self.value("Time", column))
@@ -268,11 +308,38 @@ class _Format:
     sep: str
     decimal: str
     encoding: str
+    x_columns: str | None  # None when the file header does not say
+    time_pref: str | None
 
 
 def _read_format(cursor: _Cursor) -> _Format:
     tags, sep = _read_file_header(cursor)
-    return _Format(tags, sep, _decimal_separator(cursor.path, tags, sep), cursor.encoding)
+    path = cursor.path
+    return _Format(tags, sep, _decimal_separator(path, tags, sep), cursor.encoding,
+                   _file_tag(path, tags, "X_Columns"), _file_tag(path, tags, "Time_Pref"))
+
+
+def _one_value(path: Path, tags: dict, tag: str) -> str | None:
+    """A file-header tag's value; a value repeated in the following fields counts once."""
+    value = tags.get(tag)
+    if isinstance(value, list):
+        if len(set(value)) != 1:
+            raise InputError(path, tag, f"the file header gives several values {value[:4]!r}; "
+                                        "expected one")
+        value = value[0]
+    return value
+
+
+def _file_tag(path: Path, tags: dict, tag: str) -> str | None:
+    """A file-header tag the reader acts on, as its specified spelling (None when absent)."""
+    value = _one_value(path, tags, tag)
+    if value is None or value == "":
+        return None
+    allowed = _FILE_TAG_VALUES[tag]
+    for spelling in allowed:
+        if value.strip().lower() == spelling.lower():
+            return spelling
+    raise InputError(path, tag, f"{value[:40]!r} is not one of {list(allowed)}")
 
 
 def _read_file_header(cursor: _Cursor) -> tuple[dict, str]:
@@ -305,17 +372,18 @@ def _separator(path: Path, lines: list[str]) -> str:
             # the tag's own line is split by the character that follows the tag
             value = line[len("Separator") + 1:].strip() or line[len("Separator")]
             sep = _SEPARATORS.get(value, value)
-            if len(sep) != 1:
-                raise InputError(path, "Separator", f"unknown separator {value!r}; expected "
-                                 f"one of {sorted(_SEPARATORS)} or a single character")
+            if len(sep) != 1 or sep in _NOT_SEPARATORS:
+                raise InputError(path, "Separator", f"unknown separator {value[:40]!r}; "
+                                 f"expected one of {sorted(_SEPARATORS)} or a single character "
+                                 "that is not part of a number or a quote")
             return sep
     return "\t"
 
 
 def _decimal_separator(path: Path, file_header: dict, sep: str) -> str:
-    decimal = file_header.get("Decimal_Separator", ".") or "."
+    decimal = _one_value(path, file_header, "Decimal_Separator") or "."
     if decimal not in (".", ",") or decimal == sep:
-        raise InputError(path, "Decimal_Separator", f"{decimal!r} is not a usable decimal "
+        raise InputError(path, "Decimal_Separator", f"{decimal[:40]!r} is not a usable decimal "
                          f"separator with separator {sep!r}; expected '.' or ','")
     return decimal
 
@@ -433,11 +501,11 @@ class _Parsed:
 
     def samples(self) -> int | None:
         """The header's ``Samples`` when every channel states the same positive count."""
-        counts = {self.segment.value("Samples", j) for j in self.segment.channel_columns()}
+        counts = {self.segment.count("Samples", j) for j in self.segment.channel_columns()}
         if len(counts) != 1:
             return None
         count = counts.pop()
-        return int(count) if count.isdigit() and int(count) > 0 else None
+        return count if count else None
 
     def parts(self) -> list[range]:
         """The row ranges of the segments this block holds (several only for "one header only"
@@ -450,6 +518,16 @@ class _Parsed:
     def truncation(self) -> dict | None:
         samples = self.samples()
         if samples and self.n_rows() < samples:
+            return {"segment_header_line": self.segment.header_line,
+                    "declared_samples": samples, "rows": self.n_rows()}
+        return None
+
+    def beyond_declared(self) -> dict | None:
+        """The counts when the block holds more rows than ``Samples`` and is not split into
+        acquisitions of ``Samples`` rows (module docstring). With X columns ``Samples``
+        counts the rows of one write, and more rows are the rule."""
+        samples = self.samples()
+        if samples and self.n_rows() > samples and not self.uses_x() and len(self.parts()) == 1:
             return {"segment_header_line": self.segment.header_line,
                     "declared_samples": samples, "rows": self.n_rows()}
         return None
@@ -484,10 +562,10 @@ class _Parsed:
         where = f"channel {seg.names[column]!r}, segment header at line {seg.header_line}"
         if dt is None:
             raise InputError(seg.block.path, "Delta_X", f"missing, and no X column ({where})")
-        if not (np.isfinite(dt) and dt > 0):
-            raise InputError(seg.block.path, "Delta_X",
-                             f"sampling interval must be positive, got {dt!r} ({where})")
-        return {"dt_s": dt, "t0_s": seg.number("X0", column) or 0.0}
+        t0 = seg.number("X0", column) or 0.0
+        check_time_base(seg.block.path, "Delta_X", "X0", dt_s=dt, t0_s=t0, n=self.n_rows(),
+                        where=where)
+        return {"dt_s": dt, "t0_s": t0}
 
     def _properties(self, column: int, x_column: int | None) -> dict:
         seg = self.segment
@@ -506,14 +584,15 @@ class _Parsed:
 def _parse_segment(segment: _Segment, x_columns_tag: str | None) -> _Parsed:
     """The pandas path's parse of a segment's block."""
     min_fields = _channel_columns(segment)[-1] + 1
-    columns = parse_block(segment.block, segment.names, min_fields=min_fields, max_fields=None)
+    columns = parse_block(segment.block, segment.names, min_fields=min_fields,
+                          max_fields=_max_fields(segment))
     return _Parsed(segment, columns, x_columns_tag)
 
 
 def _parse_fast(segment: _Segment, x_columns_tag: str | None, width: int) -> _Parsed | None:
     """The fast path's parse of a segment's block, ``width`` fields a row; None when it does
     not apply: a row short of the last channel, a comment, anything but numbers."""
-    if width <= _channel_columns(segment)[-1]:
+    if width <= _channel_columns(segment)[-1] or width > _max_fields(segment):
         return None
     values = read_floats(segment.block, width)
     if values is None:
@@ -525,14 +604,20 @@ def _parse_fast(segment: _Segment, x_columns_tag: str | None, width: int) -> _Pa
     return _Parsed(segment, columns, x_columns_tag)
 
 
+def _max_fields(segment: _Segment) -> int:
+    """The most fields a data row may have: the named columns and a trailing separator."""
+    return len(segment.names) + 1
+
+
 def _channel_columns(segment: _Segment) -> list[int]:
     """The segment's channel columns, checked against its ``Channels`` tag."""
     channel_columns = segment.channel_columns()
-    declared = segment.value("Channels", 1)
-    if not channel_columns or not declared.isdigit() or int(declared) != len(channel_columns):
+    declared = segment.count("Channels", 1)
+    if not channel_columns or declared != len(channel_columns):
         raise InputError(segment.block.path, "Channels", f"the segment header (line "
-                         f"{segment.header_line}) says {declared!r} channels, the column-name "
-                         f"line (line {segment.names_line}) names {len(channel_columns)}")
+                         f"{segment.header_line}) says {segment.value('Channels', 1)!r} "
+                         f"channels, the column-name line (line {segment.names_line}) names "
+                         f"{len(channel_columns)}")
     return channel_columns
 
 
@@ -560,7 +645,7 @@ def _timestamp(date: str, time: str) -> datetime | None:
         stamp = datetime.strptime(f"{date} {hms}", "%Y/%m/%d %H:%M:%S")
     except ValueError:
         return None
-    micro = int(fraction[:6].ljust(6, "0")) if fraction.isdigit() else 0
+    micro = int(fraction[:6].ljust(6, "0")) if fraction.isascii() and fraction.isdigit() else 0
     return stamp.replace(microsecond=micro)
 
 

@@ -200,6 +200,111 @@ def test_fewer_rows_than_samples_is_flagged_truncated(tmp_path):
     assert len(log.channels["a"].values) == 4
 
 
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+def test_more_rows_than_samples_are_kept_timed_as_written_and_flagged(tmp_path, monkeypatch,
+                                                                      fast):
+    """Two rows duplicated: 6 declared, 8 found (not a multiple: not two acquisitions)."""
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    rows = ROWS[:3] + ROWS[1:3] + ROWS[3:]
+    path = write(tmp_path, FILE_HEADER + segment(rows, samples=6))
+    log = read(path)
+    assert log.flags == ["rows_beyond_declared"]
+    assert log.header["rows_beyond_declared"] == [{"segment_header_line": 13,
+                                                   "declared_samples": 6, "rows": 8}]
+    a = log.channels["a"]
+    np.testing.assert_array_equal(a.values, [0.5, 1.5, 2.5, 1.5, 2.5, 3.5, 4.5, 5.5])
+    assert (a.dt_s, a.t0_s, a.time_s) == (1e-3, 0.0, None)
+
+
+def test_an_exact_multiple_of_samples_is_still_acquisitions_not_extra_rows(tmp_path):
+    path = write(tmp_path, FILE_HEADER + segment(ROWS, samples=3))
+    log = read(path, segment=2)
+    assert log.flags == [] and log.n_segments == 2
+    np.testing.assert_array_equal(log.channels["a"].values, [3.5, 4.5, 5.5])
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+@pytest.mark.parametrize("line", ["\f", "\v", " \f "], ids=["form-feed", "vtab", "mixed"])
+def test_a_form_feed_line_in_the_data_is_an_error_not_a_row_of_nan(tmp_path, monkeypatch,
+                                                                   fast, line):
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    rows = [*ROWS[:3], line, *ROWS[3:]]
+    path = write(tmp_path, FILE_HEADER + segment(rows, samples=6))
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == "a"
+    assert "data row 4 (line 26) has 1 fields, expected 3" in info.value.message
+
+
+@pytest.mark.parametrize("tag_line, field, words", [
+    ("Time_Pref\tAbsolute\tRelative", "Time_Pref", "several values ['Absolute', 'Relative']"),
+    ("Time_Pref\tSometimes", "Time_Pref", "'Sometimes' is not one of ['Absolute', 'Relative']"),
+    ("X_Columns\tTwo", "X_Columns", "is not one of ['No', 'One', 'Multi']"),
+    ("Decimal_Separator\t.\t,", "Decimal_Separator", "several values"),
+    ("Separator\t0", "Separator", "not part of a number"),
+], ids=["time-pref-two", "time-pref-odd", "x-columns", "decimal-two", "separator-digit"])
+def test_file_header_values_are_parsed_strictly(tmp_path, tag_line, field, words):
+    tag = tag_line.split("\t")[0]
+    header = "".join(line + "\n" if not line.startswith(tag) else tag_line + "\n"
+                     for line in FILE_HEADER.splitlines())
+    path = write(tmp_path, header + segment(ROWS))
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.file == str(path) and info.value.field == field
+    assert words in info.value.message
+
+
+def test_a_repeated_file_header_value_counts_once(tmp_path):
+    header = FILE_HEADER.replace("Time_Pref\tAbsolute", "Time_Pref\tRelative\tRelative")
+    log = read(write(tmp_path, header + segment(ROWS)))
+    assert log.start_time is None  # Relative: no absolute start
+    np.testing.assert_array_equal(log.channels["a"].values, [0.5, 1.5, 2.5, 3.5, 4.5, 5.5])
+
+
+@pytest.mark.parametrize("count", ["\u00b2", "\u0663", "9" * 5000, "-2", "2.0"],
+                         ids=["superscript", "arabic-indic", "5000-digits", "negative", "float"])
+@pytest.mark.parametrize("tag", ["Channels", "Samples"])
+def test_counts_are_ascii_digits_of_bounded_length(tmp_path, tag, count):
+    text = FILE_HEADER + segment(ROWS)
+    text = text.replace("Channels\t2", f"Channels\t{count}") if tag == "Channels" else (
+        text.replace("Samples\t6\t6", f"Samples\t{count}\t{count}"))
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == tag
+    assert "is not a count of at most 18 digits" in info.value.message
+    assert len(info.value.message) < 200  # a 5000-digit value is not copied into the message
+
+
+@pytest.mark.parametrize("x0, delta_x, field, words", [
+    ("nan", "1.0E-3", "X0", "'nan' is not a number"),
+    ("0", "inf", "Delta_X", "'inf' is not a number"),
+    ("1_000", "1.0E-3", "X0", "'1_000' is not a number"),
+    ("\u0661", "1.0E-3", "X0", "is not a number"),
+    ("1e300", "1.0E-3", "X0", "not a finite number within +-1e+07 s"),
+    ("0", "1e-300", "Delta_X", "below 1e-09 s"),
+    ("0", "1e299", "Delta_X", "beyond +-1e+07 s"),
+])
+def test_header_numbers_are_plain_decimals_and_give_a_usable_time_axis(tmp_path, x0, delta_x,
+                                                                         field, words):
+    path = write(tmp_path, FILE_HEADER + segment(ROWS, x0=x0, delta_x=delta_x))
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == field and words in info.value.message
+
+
+@pytest.mark.parametrize("where", [0, 3], ids=["first-row", "later-row"])
+def test_a_row_of_100000_extra_fields_is_refused_quickly(tmp_path, where):
+    rows = list(ROWS)
+    rows[where] += "\t" * 100_000
+    path = write(tmp_path, FILE_HEADER + segment(rows))
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == f"line {23 + where}"
+    assert f"data row {where + 1} (line {23 + where}) has 100003 fields, expected 5" in (
+        info.value.message)
+
+
 # --- the fast path and the pandas path -------------------------------------------------------
 
 def read_both_paths(path: Path, monkeypatch, **options):
@@ -352,7 +457,7 @@ def test_negative_delta_x(tmp_path):
     with pytest.raises(InputError) as info:
         read(path)
     assert info.value.file == str(path) and info.value.field == "Delta_X"
-    assert "sampling interval must be positive" in info.value.message
+    assert "sampling interval must be a positive number" in info.value.message
 
 
 def test_non_numeric_cell(tmp_path):
