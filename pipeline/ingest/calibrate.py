@@ -13,10 +13,22 @@
   with (TDMS: UTC) cannot be compared, and the run fails naming the ``time_zone`` field to set.
   A local time that a daylight-saving change repeats or skips is refused too: which instant it
   means is unknown, and a fixed offset (``"+01:00"``) says it.
-* Baseline: the mean over the pre-trigger window (from the first sample to ``BASELINE_GUARD_S``
-  before the step) is removed from every non-trigger sensor, because the zero-load reading of a
-  transducer drifts between tests. Without a trigger there is no known quiet window: the baseline
-  is kept and the run is flagged ``no_baseline``.
+* Gaps: a sample that is not a finite number (an empty or ``nan`` cell, a dropped read, an
+  overflow to inf) is interpolated linearly from its neighbours when it lies in a run of at most
+  ``MAX_GAP_SAMPLES`` such samples and the channel holds at most ``MAX_GAP_FRACTION`` of them;
+  the run is flagged ``gaps_interpolated`` and the channel's ``meta["gaps_interpolated"]``
+  counts the samples. A longer hole, or more of them, is data lost rather than a glitch:
+  interpolating it would invent the signal, so the run fails naming the log and the channel.
+  This comes first, so a glitch reaches neither the trigger step nor the baseline.
+* Baseline: a robust mean over the pre-trigger window (from the first sample to
+  ``BASELINE_GUARD_S`` before the step) is removed from every non-trigger sensor, because the
+  zero-load reading of a transducer drifts between tests. Robust (:func:`robust_level`): the
+  mean of the samples within ``OUTLIER_SIGMAS`` robust standard deviations of the window's
+  median, so an isolated outlier (a spike of 1e6) cannot move it while ordinary noise is
+  averaged as by the plain mean; samples left out flag ``baseline_outliers``. The channel's
+  ``meta`` keeps the level (``baseline``), the robust noise (``baseline_noise``, SI) and the
+  count of samples left out. Without a trigger there is no known quiet window: the baseline is
+  kept and the run is flagged ``no_baseline``.
 """
 from __future__ import annotations
 
@@ -24,6 +36,7 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from pathlib import PurePosixPath
 from typing import Any
 
 import numpy as np
@@ -36,6 +49,18 @@ from pipeline.run import SENSOR_UNITS, STORED_UNIT, Channel, RawLog
 BASELINE_GUARD_S = 0.005
 #: fewest samples a baseline window may hold
 MIN_BASELINE_SAMPLES = 10
+#: longest run of non-finite samples interpolated: a glitch (an empty cell, a dropped read) is a
+#: sample or a few; over more than 5 samples a linear fill could hide a rise the reduction
+#: measures (a pressure front rises within a few ms, 5 samples at 1 kHz)
+MAX_GAP_SAMPLES = 5
+#: largest share of a channel's samples that may be non-finite and interpolated: more is a
+#: failing sensor or logger, not a glitch
+MAX_GAP_FRACTION = 0.01
+#: a baseline sample further than this many robust standard deviations from the window's
+#: median is an outlier (Gaussian noise goes that far once in ~1e15 samples)
+OUTLIER_SIGMAS = 8.0
+#: robust standard deviation = MAD_TO_SIGMA * median absolute deviation (exact for Gaussian noise)
+MAD_TO_SIGMA = 1.4826
 
 
 @dataclass
@@ -110,6 +135,40 @@ def interpolate_non_finite(values: np.ndarray, x: np.ndarray | None = None) -> n
     out = values.copy()
     out[bad] = np.interp(x[bad], x[~bad], values[~bad])
     return out
+
+
+def gap_runs(bad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start indices and lengths of the runs of True in a boolean array."""
+    edges = np.diff(np.concatenate(([0], bad.view(np.int8), [0])))
+    starts = np.flatnonzero(edges == 1)
+    return starts, np.flatnonzero(edges == -1) - starts
+
+
+@dataclass
+class RobustLevel:
+    """A window's level and noise, robust to isolated outliers (see :func:`robust_level`)."""
+
+    level: float
+    noise: float  # robust standard deviation
+    outliers: int  # samples left out of the level
+
+
+def robust_level(values: np.ndarray) -> RobustLevel:
+    """The mean of the samples within ``OUTLIER_SIGMAS`` robust standard deviations of the
+    median, and the robust standard deviation (``MAD_TO_SIGMA`` times the median absolute
+    deviation).
+
+    On a record with no spread at all (a noise-free or coarsely quantised window, MAD = 0) the
+    smallest non-zero deviation stands in for the standard deviation, so that one step of
+    the last digit is not taken for an outlier while a spike still is.
+    """
+    median = float(np.median(values))
+    deviation = np.abs(values - median)
+    noise = MAD_TO_SIGMA * float(np.median(deviation))
+    nonzero = deviation[deviation > 0]
+    scale = max(noise, float(nonzero.min()) if nonzero.size else 0.0)
+    keep = deviation <= OUTLIER_SIGMAS * scale
+    return RobustLevel(level=float(np.mean(values[keep])), noise=noise, outliers=int(values.size - keep.sum()))
 
 
 def sensor_gain(sensor: dict[str, Any]) -> tuple[float, float]:
@@ -189,6 +248,9 @@ def calibrate_logs(
                 time_s=raw.time_s,
                 meta=_sensor_meta(sensor, name, gain, offset),
             )
+            where = _log_display(manifest_file, log_files[name])
+            _check_time_base(channels[sensor["name"]], where, sensor["channel"])
+            _interpolate_gaps(channels[sensor["name"]], where, sensor["channel"], flags)
 
     alignment = {
         name: _trigger_alignment([channels[s["name"]] for _, s in by_log.get(name, [])])
@@ -297,6 +359,48 @@ def _align_untriggered(
             flags.append("log_unsynced")
 
 
+def _log_display(manifest_file: str, log_file: str) -> str:
+    """A log as messages name it: beside its run.toml (``R1/daq.csv``)."""
+    parent = PurePosixPath(manifest_file).parent
+    return str(parent / log_file) if str(parent) != "." else log_file
+
+
+def _check_time_base(channel: Channel, where: str, field: str) -> None:
+    """Refuse a time base with a non-finite start (readers check theirs; this keeps calibration's
+    arithmetic from ever meeting one)."""
+    first = channel.t0_s if channel.time_s is None else (channel.time_s[0] if len(channel.time_s) else 0.0)
+    if not np.isfinite(first):
+        raise InputError(where, field, f"the first sample's time is {first!r}, not a finite number")
+
+
+def _interpolate_gaps(channel: Channel, where: str, field: str, flags: list[str]) -> None:
+    """Interpolate short runs of non-finite samples in place, or refuse the channel (module
+    docstring: the rule)."""
+    bad = ~np.isfinite(channel.values)
+    if not bad.any():
+        return
+    n, n_bad = len(bad), int(bad.sum())
+    starts, lengths = gap_runs(bad)
+    longest = int(np.argmax(lengths))
+    if lengths[longest] > MAX_GAP_SAMPLES:
+        t = float(channel.times(n)[starts[longest]])
+        raise InputError(
+            where, field,
+            f"{int(lengths[longest])} samples in a row are not finite numbers (sample {int(starts[longest])}, "
+            f"log time {t:.6g} s); at most {MAX_GAP_SAMPLES} in a row are interpolated, a longer hole is data lost",
+        )
+    if n_bad > MAX_GAP_FRACTION * n:
+        raise InputError(
+            where, field,
+            f"{n_bad} of {n} samples ({100 * n_bad / n:.2g} %) are not finite numbers; at most "
+            f"{100 * MAX_GAP_FRACTION:g} % are interpolated",
+        )
+    channel.values[:] = interpolate_non_finite(channel.values, channel.time_s)
+    channel.meta["gaps_interpolated"] = n_bad
+    if "gaps_interpolated" not in flags:
+        flags.append("gaps_interpolated")
+
+
 def _remove_baseline(channel: Channel, step_s: float | None, zero: float, flags: list[str]) -> None:
     if step_s is None:
         if "no_baseline" not in flags:
@@ -311,9 +415,15 @@ def _remove_baseline(channel: Channel, step_s: float | None, zero: float, flags:
         if "short_baseline" not in flags:
             flags.append("short_baseline")
         return
-    baseline = float(np.mean(channel.values[:n]))
+    robust = robust_level(channel.values[:n])
+    baseline = robust.level
     channel.values -= baseline
     channel.meta["baseline"] = baseline
+    channel.meta["baseline_noise"] = robust.noise
+    if robust.outliers:
+        channel.meta["baseline_outliers"] = robust.outliers
+        if "baseline_outliers" not in flags:
+            flags.append("baseline_outliers")
     channel.meta["baseline_window_s"] = [float(channel.t0_s if channel.time_s is None else channel.time_s[0]), float(end)]
 
 
