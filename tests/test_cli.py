@@ -1,6 +1,10 @@
-"""The command line: help texts, exit codes, and an OUT folder inside the campaign."""
+"""The command line: help texts, exit codes, an OUT folder inside the campaign, quiet output
+(no third-party notes on the terminal), Ctrl-C."""
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from factory import write_csv_run
@@ -41,3 +45,84 @@ def test_example_refuses_a_folder_in_use(tmp_path, capsys):
     assert main(["example", str(tmp_path)]) == 2
     assert "not empty" in capsys.readouterr().err
     assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def _cli(*argv: str, env: dict | None = None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
+
+
+def test_opencv_notes_stay_off_the_terminal(tmp_path):
+    """Reading a video grey-level makes OpenCV warn ("BGR conversion turned OFF") per video;
+    the CLI keeps its log to errors, unless the user sets OPENCV_LOG_LEVEL."""
+    from pipeline.synthetic.campaign import campaign_run_ids, write_example_campaign
+
+    write_example_campaign(tmp_path / "c", runs=campaign_run_ids()[:1])
+    quiet = _cli("ingest", str(tmp_path / "c"), "--out", str(tmp_path / "o"))
+    _, err = quiet.communicate(timeout=120)
+    assert quiet.returncode == 0, err
+    assert "[ WARN" not in err and "warning" not in err.lower(), err
+    chatty = _cli("ingest", str(tmp_path / "c"), "--out", str(tmp_path / "o"), "--force",
+                  env={"OPENCV_LOG_LEVEL": "WARNING"})
+    _, err = chatty.communicate(timeout=120)
+    assert chatty.returncode == 0 and "[ WARN" in err  # the note exists; only the level hides it
+
+
+def test_python_warnings_go_to_the_day_log_not_the_terminal(tmp_path, capsys):
+    import argparse
+
+    from scipy import optimize
+
+    from pipeline.cli_common import run_handler
+
+    def handler(args):
+        optimize.fsolve(lambda x: x * x + 1.0, 1.0)  # no root: scipy warns it makes no progress
+        return 0
+
+    out = tmp_path / "out"
+    out.mkdir()
+    assert run_handler(argparse.Namespace(command="model fit", out=out), handler) == 0
+    captured = capsys.readouterr()
+    assert "RuntimeWarning" not in captured.err + captured.out
+    log = "".join(p.read_text() for p in (out / "logs").glob("*.log"))
+    assert "\tmodel fit\t-\twarning\t\tRuntimeWarning: The iteration is not making good progress" in log
+
+
+def _interrupt_when(proc: subprocess.Popen, condition, timeout: float = 60.0) -> tuple[int, str]:
+    deadline = time.monotonic() + timeout
+    while not condition() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the command ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("command", ["ingest", "run"])
+def test_ctrl_c_ends_with_one_line_exit_130_and_a_log_entry(tmp_path, command):
+    campaign, out = tmp_path / "c", tmp_path / "out"
+    for i in range(40):
+        write_csv_run(campaign, f"R{i:02d}")
+    proc = _cli(command, str(campaign), "--out", str(out))
+    code, err = _interrupt_when(proc, lambda: len(list((out / "runs").glob("R*.h5"))) >= 2)
+    assert code == 130, err
+    assert err.splitlines()[-1] == f"pipeline {command}: interrupted; outputs are intact; rerun to continue"
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    log = "".join(p.read_text() for p in (out / "logs").glob("*.log"))
+    stage = "run" if command == "run" else "ingest"
+    assert log.count(f"\t{stage}\t-\tinterrupted\t") == 1
+    assert "\tinterrupted; outputs are intact; rerun to continue\n" in log
+    if command == "run":
+        assert (out / "pipeline-run.lock").read_text() == ""  # released, not left to be taken over
+    assert not [n for n in os.listdir(out / "runs") if n.startswith(".")]
+    again = subprocess.run([sys.executable, "-m", "pipeline.cli", "ingest", str(campaign), "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0 and "failed" not in again.stderr
+    assert len(list((out / "runs").glob("R*.h5"))) == 40
+
+
+def test_a_stage_with_nothing_to_do_says_so(capsys):
+    from pipeline.cli_common import summary
+
+    assert summary("reduce", []) == 0
+    assert capsys.readouterr().out == "reduce: no runs to process\n"
