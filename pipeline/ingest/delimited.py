@@ -7,8 +7,19 @@ section 4, as a :class:`~pipeline.ingest.registry.LogSpec`):
   column names, and with ``units_row = true`` the line after it holds one unit per column.
 - ``delimiter`` is used as given; when absent it is sniffed with :class:`csv.Sniffer` on the
   names line and the first data lines (not the preamble or the units line), among
-  ``, ; TAB | SPACE`` (``,`` is not a candidate when ``decimal = ","``).
-- Empty lines are skipped. Every other line must have as many fields as the names line.
+  ``, ; TAB | SPACE`` (``,`` is not a candidate when ``decimal = ","``). A given delimiter
+  must be one character every parser takes (:func:`check_delimiter`): tab, space or ASCII
+  punctuation other than the quote, the decimal separator and the characters of a number
+  (``. + -``); anything else (``"é"``, a newline, NUL, a letter) is an error naming
+  ``logs[i].delimiter``. ``decimal`` is ``.`` or ``,``; ``skip_rows`` a count.
+- Lines end with LF or CRLF. A carriage return alone (inside a line, or as the line end of a
+  classic Mac OS file) is an error naming its line: pandas and pyarrow would end a row there
+  and the line-by-line reading of this module would not, so rows and line numbers would part.
+- A field may be quoted (``"1.5"``, ``"time (s)"``), and the quotes must close on their line:
+  an unclosed quote is an error naming its line (a quoted field spanning lines is not data a
+  logger writes, and pandas would swallow the following lines into it).
+- Empty lines are skipped. Every other line must have as many fields as the names line; a
+  line of a form feed or vertical tab is not empty (pandas reads it as a row).
 - Cells are numbers in the ``decimal`` notation (``inf`` included), or empty or ``nan`` for a
   missing value, read as NaN. Any other text (``n/a``, ``NA``, ``-``) is not a number: pandas'
   wider default list of NA markers is not used, so no text turns into NaN unnoticed. A column
@@ -49,7 +60,9 @@ from __future__ import annotations
 
 import csv
 import io
+import mmap
 import os
+import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -66,7 +79,7 @@ from pandas.errors import ParserError
 
 from pipeline import __version__
 from pipeline.errors import InputError
-from pipeline.ingest.registry import LogSpec
+from pipeline.ingest.registry import MAX_TIME_S, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".csv", ".txt", ".tsv", ".dat")
@@ -91,6 +104,10 @@ _HEAD_BYTES = (1 << 16, 1 << 20, 1 << 24)
 _TAIL_BYTES = 1 << 16
 #: Record batches (about 1 MB of text each) copied between two returns of pyarrow's freed memory.
 _RELEASE_EVERY = 8
+#: A carriage return that does not end a CRLF line end (see the module docstring).
+_BARE_CR = re.compile(rb"\r(?:[^\n]|\Z)")  # (faster than a lookahead; blocks end after LF)
+#: Characters a delimiter cannot be: they occur in numbers, quote, or end lines.
+_NOT_DELIMITERS = set('.+-"\r\n')
 
 _T = TypeVar("_T")
 
@@ -123,7 +140,7 @@ def read(path: Path, spec: LogSpec) -> RawLog:
     InputError
         For a bad option, a malformed line or a non-numeric cell, naming the field at fault.
     """
-    _check_time_options(path, spec)
+    _check_options(path, spec)
     log = _read_fast(path, spec)
     return log if log is not None else _read_pandas(path, spec)
 
@@ -182,6 +199,9 @@ def _raw_log(path: Path, spec: LogSpec, layout: _Layout, block: TextBlock,
              *, n_rows: int, engine: str) -> RawLog:
     """The log from the float64 values of its numeric columns, by column index."""
     names, units = layout.names, layout.units
+    if not any(i != time_index for i in numeric):
+        raise InputError(path, "", f"no column holds numbers (columns {names[:8]}"
+                         f"{' ...' if len(names) > 8 else ''}; text columns are not channels)")
     timebase = _shared_time_base(block, spec, numeric, time_index)
     channels = {
         names[i]: RawChannel(name=names[i], values=values, unit=units[i],
@@ -290,7 +310,7 @@ class TextBlock:
             stop = self.end if stop == -1 else stop
             line = raw[pos:stop].decode(self.encoding, errors="replace").rstrip("\r")
             if line.strip(blank):
-                yield line_no, _fields(line, self.sep)
+                yield line_no, _fields(line, self.sep, self.path, line_no)
             pos, line_no = stop + 1, line_no + 1
 
     def width(self) -> int:
@@ -363,12 +383,17 @@ def time_base(block: TextBlock, field: str, t: np.ndarray) -> dict:
         raise InputError(block.path, field,
                          f"time {verb} at data row {row + 1} (line {block.line_of_row(row)}: "
                          f"t = {float(t[row]):g} s after {float(t[row - 1]):g} s)")
+    if max(abs(float(t[0])), abs(float(t[-1]))) > MAX_TIME_S:
+        raise InputError(block.path, field, f"times run from {float(t[0]):g} s to "
+                         f"{float(t[-1]):g} s, beyond +-{MAX_TIME_S:g} s")
     if steps.size == 0:
         return {"time_s": t}
     median = float(np.median(steps))
     if np.max(np.abs(steps - median)) <= _UNIFORM_RTOL * median + 1e-12:
         # the end-to-end mean, not the median: rounding in the text scatters single steps
-        return {"dt_s": float(t[-1] - t[0]) / (t.size - 1), "t0_s": float(t[0])}
+        dt, t0 = float(t[-1] - t[0]) / (t.size - 1), float(t[0])
+        check_time_base(block.path, field, field, dt_s=dt, t0_s=t0, n=t.size)
+        return {"dt_s": dt, "t0_s": t0}
     return {"time_s": t}
 
 
@@ -447,6 +472,8 @@ def read_floats(block: TextBlock, width: int) -> np.ndarray | None:
     """
     if not FAST_PATH or not _arrow_can_parse(block.sep, block.decimal):
         return None
+    if not _plain_block(block):
+        return None
     try:
         batches = _arrow_batches(block, width)
     except pa.ArrowException:
@@ -458,6 +485,17 @@ def read_floats(block: TextBlock, width: int) -> np.ndarray | None:
     if block.decimal != "." and np.count_nonzero(np.isnan(values)) != nulls:
         return None
     return values
+
+
+def _plain_block(block: TextBlock) -> bool:
+    """Whether the block holds no lone carriage return, which pyarrow would take for a line end
+    and the pandas path refuses (quotes need no check: a quoted field that does not close on
+    its line swallows a newline, and that is no float64 to pyarrow). Searched in the mapped
+    file at the speed of a regular expression in C: nothing is read into Python."""
+    if block.end <= block.start:
+        return True
+    with block.path.open("rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        return _BARE_CR.search(mm, block.start, min(block.end, len(mm))) is None
 
 
 def _arrow_can_parse(sep: str, decimal: str) -> bool:
@@ -594,6 +632,10 @@ def parse_block(block: TextBlock, names: list[str], *, min_fields: int,
         the engine that parsed them.
     """
     engine = csv_engine(block.decimal)
+    check_line_ends(block.path, block.data, block.start, block.end, block.first_line)
+    if block.data.find(b'"', block.start, block.end) != -1:
+        for _ in block.rows():  # raises at an unclosed quote, before pandas joins lines
+            pass
     width = block.width()
     if width == 0:
         return FrameColumns(block, pd.DataFrame(), engine)
@@ -610,7 +652,12 @@ def parse_block(block: TextBlock, names: list[str], *, min_fields: int,
     except ParserError:
         width = block.check_field_counts(names, min_fields, max_fields)
         engine = "c"  # it takes rows of different widths, pyarrow does not
-        frame = _read_csv(block, width, engine)
+        try:
+            frame = _read_csv(block, width, engine)
+        except (ParserError, ValueError) as exc:
+            # the checks above leave pandas nothing to refuse; should it still, its own words
+            raise InputError(block.path, f"line {block.first_line}", "the data rows from this "
+                             f"line do not parse: {str(exc)[:200]}") from exc
     return FrameColumns(block, frame, engine)
 
 
@@ -646,7 +693,7 @@ def _layout(path: Path, raw: bytes, spec: LogSpec, encoding: str, *,
     if spec.delimiter is None and not whole and len(raw) < lines.data_start + _SNIFF_BYTES:
         raise HeadTooShort  # the sniff sample would be cut short
     sep = spec.delimiter or _sniff_delimiter(path, lines.sample, spec)
-    names = _strip(_fields(lines.names, sep))
+    names = _strip(_fields(lines.names, sep, path, lines.names_line))
     _check_unique(path, names, lines.names_line)
     units = _units(path, spec, lines, sep, len(names))
     return _Layout(lines, sep, names, units)
@@ -668,6 +715,7 @@ def _leading_lines(path: Path, raw: bytes, spec: LogSpec, encoding: str) -> _Lea
         end = len(raw) if end == -1 else end + 1
         lines.append(raw[pos:end].decode(encoding, errors="replace").rstrip("\r\n"))
         pos = end
+    check_line_ends(path, raw, 0, pos, 1)
     names = lines[spec.skip_rows].lstrip("\ufeff")  # a UTF-8 byte-order mark on line 1
     if not names.strip():
         raise InputError(path, f"{spec.field}.skip_rows",
@@ -708,7 +756,7 @@ def _units(path: Path, spec: LogSpec, lines: _LeadingLines, sep: str, n: int) ->
     """One unit label per column from the units line, or ``""`` each without one."""
     if lines.units is None:
         return [""] * n
-    units = _strip(_fields(lines.units, sep))
+    units = _strip(_fields(lines.units, sep, path, lines.names_line + 1))
     if len(units) != n:
         raise InputError(path, f"{spec.field}.units_row",
                          f"units line (line {lines.names_line + 1}) has {len(units)} fields, "
@@ -716,15 +764,29 @@ def _units(path: Path, spec: LogSpec, lines: _LeadingLines, sep: str, n: int) ->
     return units
 
 
-def _check_time_options(path: Path, spec: LogSpec) -> None:
+def _check_options(path: Path, spec: LogSpec) -> None:
+    """The reader options of ``spec`` checked here too (the schema checks them in a manifest,
+    but a reader may be called with a LogSpec of any origin)."""
+    if spec.decimal not in (".", ","):
+        raise InputError(path, f"{spec.field}.decimal",
+                         f"{spec.decimal!r} is not a decimal separator; expected '.' or ','")
+    if spec.delimiter is not None:
+        check_delimiter(path, f"{spec.field}.delimiter", spec.delimiter, spec.decimal)
+    if isinstance(spec.skip_rows, bool) or not isinstance(spec.skip_rows, int) or (
+            spec.skip_rows < 0):
+        raise InputError(path, f"{spec.field}.skip_rows",
+                         f"must be a count of lines (0 or more), got {spec.skip_rows!r}")
+    if not isinstance(spec.units_row, bool):
+        raise InputError(path, f"{spec.field}.units_row",
+                         f"must be true or false, got {spec.units_row!r}")
     if (spec.time_column is None) == (spec.sample_rate_hz is None):
         raise InputError(path, f"{spec.field}.time_column",
                          "give exactly one of time_column (seconds) and sample_rate_hz")
-    if spec.sample_rate_hz is not None and not (
-        np.isfinite(spec.sample_rate_hz) and spec.sample_rate_hz > 0
-    ):
+    rate = spec.sample_rate_hz
+    if rate is not None and not (isinstance(rate, int | float) and not isinstance(rate, bool)
+                                 and np.isfinite(rate) and rate > 0):
         raise InputError(path, f"{spec.field}.sample_rate_hz",
-                         f"sampling rate must be positive, got {spec.sample_rate_hz!r}")
+                         f"sampling rate must be positive, got {rate!r}")
 
 
 def _time_index(path: Path, spec: LogSpec, names: list[str]) -> int | None:
@@ -774,7 +836,11 @@ def _shared_time_base(block: TextBlock, spec: LogSpec, numeric: dict[int, np.nda
               time_index: int | None) -> dict:
     """Time-base keyword arguments shared by every channel."""
     if time_index is None:
-        return {"dt_s": 1.0 / float(spec.sample_rate_hz), "t0_s": 0.0}
+        dt = 1.0 / float(spec.sample_rate_hz)
+        n = len(next(iter(numeric.values()))) if numeric else 0
+        check_time_base(block.path, f"{spec.field}.sample_rate_hz", f"{spec.field}.sample_rate_hz",
+                        dt_s=dt, t0_s=0.0, n=n)
+        return {"dt_s": dt, "t0_s": 0.0}
     return time_base(block, f"{spec.field}.time_column", numeric[time_index])
 
 
@@ -785,11 +851,40 @@ def _time_header(spec: LogSpec, names: list[str], units: list[str],
     return {"column": names[time_index], "index": time_index, "unit": units[time_index]}
 
 
-def _fields(line: str, sep: str) -> list[str]:
-    """Fields of one line; the csv module only when quotes make it necessary (it is slower)."""
+def _fields(line: str, sep: str, path: Path, line_no: int) -> list[str]:
+    """Fields of one line; the csv module only when quotes make it necessary (it is slower).
+    An unclosed quote is an :class:`InputError` (module docstring)."""
     if '"' in line:
+        if line.count('"') % 2:  # a doubled quote inside a quoted field counts two
+            raise InputError(path, f"line {line_no}", "a quote (\") that does not close on its "
+                             "line; quoted fields must end on the line they start")
         return next(csv.reader([line], delimiter=sep))
     return line.split(sep)
+
+
+def check_line_ends(path: Path, data: bytes | mmap.mmap, start: int, end: int,
+                    first_line: int) -> None:
+    """:class:`InputError` at the first carriage return of ``data[start:end]`` that is not part
+    of a CRLF line end (module docstring); ``first_line`` is the line number at ``start``."""
+    bare = _BARE_CR.search(data, start, end)
+    if bare is not None:
+        line_no = first_line + data.count(b"\n", start, bare.start())
+        raise InputError(path, f"line {line_no}", "a carriage return (CR) that does not end "
+                         "the line with a line feed; lines must end with LF or CRLF (a file "
+                         "with CR line ends must be converted)")
+
+
+def check_delimiter(path: Path, field: str, delimiter: str, decimal: str) -> None:
+    """:class:`InputError` unless ``delimiter`` is one character every parser takes: tab,
+    space or ASCII punctuation, not a quote, the decimal separator or part of a number."""
+    usable = (isinstance(delimiter, str) and len(delimiter) == 1
+              and (delimiter in "\t " or (delimiter.isascii() and delimiter.isprintable()
+                                           and not delimiter.isalnum()))
+              and delimiter not in _NOT_DELIMITERS and delimiter != decimal)
+    if not usable:
+        raise InputError(path, field, f"{delimiter!r} is not a usable delimiter with decimal "
+                         f"{decimal!r}: one character, tab, space or ASCII punctuation other "
+                         "than the decimal separator, '\"', '.', '+' and '-'")
 
 
 def _read_csv(block: TextBlock, width: int, engine: str) -> pd.DataFrame:

@@ -374,3 +374,156 @@ def test_empty_file(tmp_path):
         read(path, time_column="time")
     assert info.value.file == str(path) and info.value.field == ""
     assert info.value.message == "file is empty (0 bytes)"
+
+
+# --- quoting, line ends, delimiters and bounded lines -----------------------------------------
+
+GOOD = "t,P1,P2\n" + "".join(f"{k},{k}.5,{-k}\n" for k in range(8))
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+@pytest.mark.parametrize("line", ['3,3.5,"-3', '3,"3.5,-3', '3,3"5,-3', '3,3.5,-3"'],
+                         ids=["opening", "opening-then-delimiter", "inside", "closing"])
+def test_an_unclosed_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fast, line):
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    lines = GOOD.splitlines()
+    lines[4] = line
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.file == str(path) and info.value.field == "line 5"
+    assert "does not close on its line" in info.value.message
+
+
+def test_quoted_names_and_quoted_numbers_still_read(tmp_path):
+    path = write(tmp_path, '"t","P 1"\n"0","1.5"\n1,"2.5"\n')
+    log = read(path, time_column="t", delimiter=",")
+    np.testing.assert_array_equal(log.channels["P 1"].values, [1.5, 2.5])
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+@pytest.mark.parametrize("where, line", [("3,3.5\r,-3", 5), ("t,P1\r,P2", 1),
+                                         ("3,3.5,-3\r\r", 5)], ids=["data", "names", "cr-cr-lf"])
+def test_a_lone_carriage_return_is_an_error_naming_its_line(tmp_path, monkeypatch, fast, where,
+                                                            line):
+    """pandas and pyarrow end a row at a lone CR; this reader's lines would not."""
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    lines = GOOD.splitlines()
+    lines[line - 1] = where
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.field == f"line {line}"
+    assert "carriage return (CR) that does not end the line" in info.value.message
+
+
+def test_a_file_with_cr_line_ends_is_refused_not_misread(tmp_path):
+    path = write(tmp_path, GOOD.replace("\n", "\r"))
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.field == "line 1" and "must end with LF or CRLF" in info.value.message
+
+
+@pytest.mark.parametrize("delimiter", ["\u00e9", "\n", "\r", "\x00", "a", "7", ".", "-", '"',
+                                       ";;", ""],
+                         ids=["e-acute", "newline", "cr", "nul", "letter", "digit", "point",
+                              "minus", "quote", "two", "empty"])
+def test_a_delimiter_no_parser_takes_is_refused(tmp_path, delimiter):
+    path = write(tmp_path, GOOD)
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=delimiter)
+    assert info.value.field == "logs[0].delimiter"
+    assert "is not a usable delimiter" in info.value.message
+
+
+def test_the_decimal_comma_is_no_delimiter(tmp_path):
+    path = write(tmp_path, GOOD)
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",", decimal=",")
+    assert info.value.field == "logs[0].delimiter"
+
+
+@pytest.mark.parametrize("delimiter", ["|", ":", " ", "\t"])
+def test_other_punctuation_and_whitespace_delimiters_read(tmp_path, delimiter):
+    path = write(tmp_path, GOOD.replace(",", delimiter))
+    log = read(path, time_column="t", delimiter=delimiter)
+    np.testing.assert_array_equal(log.channels["P2"].values, -np.arange(8.0))
+
+
+@pytest.mark.parametrize("options, field", [
+    ({"decimal": ";"}, "decimal"), ({"skip_rows": -1}, "skip_rows"),
+    ({"skip_rows": "2"}, "skip_rows"), ({"units_row": "yes"}, "units_row"),
+])
+def test_options_of_the_wrong_kind_are_refused(tmp_path, options, field):
+    path = write(tmp_path, GOOD)
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", **options)
+    assert info.value.field == f"logs[0].{field}"
+
+
+@pytest.mark.parametrize("text", ["hello world", "hello world\n", "a;b\n\n", '"\n'],
+                         ids=["two-words", "two-words-newline", "names-only", "a-quote"])
+def test_a_file_without_data_is_an_error(tmp_path, text):
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        read(path, sample_rate_hz=10.0)
+    assert info.value.file == str(path)
+
+
+def test_a_file_of_text_only_has_no_channel_and_says_so(tmp_path):
+    path = write(tmp_path, "t,label\nx,a\ny,b\n")
+    with pytest.raises(InputError) as info:
+        read(path, sample_rate_hz=10.0)
+    assert info.value.field == "" and "no column holds numbers" in info.value.message
+
+
+def test_a_utf16_file_is_refused_not_misread(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_bytes(GOOD.encode("utf-16"))
+    with pytest.raises(InputError):
+        read(path, time_column="t", delimiter=",")
+
+
+@pytest.mark.parametrize("row", [0, 1, 5], ids=["names", "first-data", "later-data"])
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+def test_a_line_of_100000_extra_fields_is_refused_quickly(tmp_path, monkeypatch, fast, row):
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    lines = GOOD.splitlines()
+    lines[row] += "," * 100_000
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    message = info.value.message
+    if row == 0:  # 100,000 empty names
+        assert info.value.field == "" and "appears twice" in message
+    else:
+        assert info.value.field == f"line {row + 1}"
+        assert f"data row {row} (line {row + 1}) has 100003 fields, expected 3" in message
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+def test_ragged_rows_name_the_first_bad_line(tmp_path, monkeypatch, fast):
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    lines = GOOD.splitlines()
+    lines[3], lines[6] = lines[3] + ",9", lines[6][:-3]
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.field == "line 4"
+    assert "data row 3 (line 4) has 4 fields, expected 3" in info.value.message
+
+
+@pytest.mark.parametrize("rate, words", [(1e12, "below 1e-09 s"), (1e-12, "beyond +-1e+07 s")])
+def test_a_sample_rate_giving_no_usable_time_axis(tmp_path, rate, words):
+    path = write(tmp_path, GOOD)
+    with pytest.raises(InputError) as info:
+        read(path, sample_rate_hz=rate)
+    assert info.value.field == "logs[0].sample_rate_hz" and words in info.value.message
+
+
+def test_a_time_column_beyond_the_time_limit(tmp_path):
+    path = write(tmp_path, "t,P\n0,1\n1e8,2\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.field == "logs[0].time_column" and "beyond +-1e+07 s" in (
+        info.value.message)
