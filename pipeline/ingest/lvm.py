@@ -69,8 +69,6 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-import numpy as np
-
 from pipeline.errors import InputError
 from pipeline.ingest.delimited import (
     FloatColumns,
