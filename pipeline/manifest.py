@@ -187,7 +187,8 @@ def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     _value_problems(data, problems)
     _schema_problems(data, CAMPAIGN_SCHEMA, problems)
     _check_time_zone(data, "time_zone", problems)
-    for i, log in enumerate(data.get("logs", [])):
+    logs = data.get("logs")
+    for i, log in enumerate(logs if isinstance(logs, list) else []):
         if isinstance(log, dict):
             _check_time_zone(log, f"logs[{i}].time_zone", problems)
     if "run_id" in data:
@@ -377,7 +378,7 @@ def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems
 
 
 def _check_time_zone(table: dict[str, Any], field: str, problems: _Problems) -> None:
-    if "time_zone" in table:
+    if isinstance(table.get("time_zone"), str):  # another type is the schema's to report
         try:
             parse_time_zone(table["time_zone"])
         except ValueError as exc:
@@ -407,7 +408,7 @@ def _safe_path(relative: str, run_dir: Path, campaign_dir: Path, display: str, f
         resolved = (run_dir / relative).resolve()
         inside = resolved.is_relative_to(campaign_dir.resolve()) or resolved.is_relative_to(run_dir.resolve())
         _exists(resolved, display, field, shown=relative)
-    except (OSError, RuntimeError) as exc:  # RuntimeError: a symlink loop, Python < 3.13
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop (Python < 3.13), a NUL
         raise ManifestError(display, field, f"{relative!r} cannot be looked up: {_os_reason(exc)}") from None
     if not inside:
         raise ManifestError(display, field, f"{relative!r} resolves outside the campaign folder (a symlink?)")

@@ -293,3 +293,18 @@ def test_symlinked_run_folder_loads_under_its_own_name(tmp_path):
     _edit(target, 'file = "daq.csv"', 'file = "link.csv"')
     error = _error(campaign)
     assert error.field == "logs[0].file" and "outside the campaign" in error.message
+
+
+@pytest.mark.parametrize("name", ["da\\u0000q.csv", "daq.csv\\n", "da\\tq.csv"])
+def test_control_characters_in_a_file_name_are_refused(tmp_path, name):
+    _edit(write_csv_run(tmp_path, "R1"), 'file = "daq.csv"', f'file = "{name}"')
+    error = _error(tmp_path)
+    assert error.field == "logs[0].file" and "no control characters" in error.message
+
+
+@pytest.mark.parametrize("value", ["5", "[]", '"Europe/Atlantis"'])
+def test_bad_campaign_time_zone_and_logs_are_input_errors(tmp_path, value):
+    (tmp_path / "campaign.toml").write_text(f'schema = "flume-campaign/1"\ntime_zone = {value}\nlogs = 1.5\n')
+    with pytest.raises(ManifestError) as info:
+        load_campaign_defaults(tmp_path)
+    assert "time_zone" in str(info.value) and "logs" in str(info.value)
