@@ -648,7 +648,9 @@ def _timestamp(date: str, time: str) -> datetime | None:
 
 
 def _strip_trailing(values: list[str]) -> list[str]:
-    """``values`` without the empty fields that trailing separators leave."""
-    while values and not values[-1].strip():
-        values = values[:-1]
-    return values
+    """``values`` without the empty fields that trailing separators leave (one pass: a line
+    may end in 100,000 separators)."""
+    end = len(values)
+    while end and not values[end - 1].strip():
+        end -= 1
+    return values[:end]

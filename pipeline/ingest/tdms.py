@@ -7,7 +7,10 @@ npTDMS documentation, https://nptdms.readthedocs.io):
 - The file is read once with :meth:`nptdms.TdmsFile.read`. Channel values are what npTDMS
   returns (DAQmx raw data comes back scaled by the file's own scale properties), as float64;
   channels holding timestamps or strings are not channels here and are listed in
-  ``header["non_numeric_channels"]``.
+  ``header["non_numeric_channels"]``, channels without a sample (an object a segment names
+  with no data) in ``header["empty_channels"]``. A channel npTDMS cannot give values for
+  (its scale properties missing or corrupt) is an error naming it; a file whose channels are
+  all empty or non-numeric is an error.
 - A channel is named ``"group/channel"``; a group name may itself contain ``/``, so the group
   and channel names are also kept in the channel's ``properties``.
 - Time base from the waveform properties: ``wf_increment`` (required, > 0) is ``dt_s``;
@@ -93,15 +96,16 @@ def read(path: Path, spec: LogSpec) -> RawLog:
     """
     tdms_file, warnings = _read_with_nptdms(path)
     n_segments, truncated = walk_lead_ins(path)
-    channels, skipped = _numeric_channels(tdms_file)
+    channels, skipped, empty = _numeric_channels(path, tdms_file)
     start_time = _log_start_time(path, tdms_file)
     header: dict[str, Any] = {
         "properties": _jsonable_properties(tdms_file.properties),
         "groups": {g.name: _jsonable_properties(g.properties) for g in tdms_file.groups()},
         "n_segments_tdms": n_segments,
         "non_numeric_channels": skipped,
+        "empty_channels": empty,
     }
-    time_prefs = sorted({str(c.properties["wf_time_pref"]) for c in channels
+    time_prefs = sorted({str(c.properties["wf_time_pref"]) for c, _ in channels
                          if "wf_time_pref" in c.properties})
     if time_prefs:  # "relative" or "absolute"; a list only if the channels disagree
         header["wf_time_pref"] = time_prefs[0] if len(time_prefs) == 1 else time_prefs
@@ -112,11 +116,11 @@ def read(path: Path, spec: LogSpec) -> RawLog:
         flags.append("truncated")
         header["truncated"] = truncated
     raw_channels = {}
-    for channel in channels:
+    for channel, data in channels:
         name = f"{channel.group_name}/{channel.name}"
         if name in raw_channels:
             raise InputError(path, name, "two TDMS channels share this group/channel name")
-        raw_channels[name] = _raw_channel(path, name, channel, start_time, truncated)
+        raw_channels[name] = _raw_channel(path, name, channel, data, start_time, truncated)
     return RawLog(path=path, format="tdms", reader=f"npTDMS {nptdms.__version__}",
                   channels=raw_channels, header=header, start_time=start_time, flags=flags)
 
@@ -199,17 +203,32 @@ def _captured_warnings(logger_name: str):
         console.setLevel(console_level)
 
 
-def _numeric_channels(tdms_file: nptdms.TdmsFile) -> tuple[list, list[str]]:
-    """The channels with numeric data, and the names of the others."""
-    numeric, skipped = [], []
+def _numeric_channels(path: Path, tdms_file: nptdms.TdmsFile
+                      ) -> tuple[list, list[str], list[str]]:
+    """The channels with numeric samples (with their values), and the names of the
+    non-numeric and empty ones."""
+    numeric, skipped, empty = [], [], []
     for group in tdms_file.groups():
         for channel in group.channels():
-            kind = channel.data.dtype.kind
-            (numeric if kind in "biuf" else skipped).append(channel)
-    return numeric, [f"{c.group_name}/{c.name}" for c in skipped]
+            name = f"{group.name}/{channel.name}"
+            try:
+                data = channel.data  # scaled here: DAQmx scales come from the properties
+            except Exception as exc:  # npTDMS raises KeyError, ValueError, ... for bad scales
+                raise InputError(path, name, f"npTDMS cannot give the channel's values: "
+                                             f"{type(exc).__name__}: {exc}") from exc
+            if data.dtype.kind not in "biuf":
+                skipped.append(name)
+            elif data.size == 0:
+                empty.append(name)
+            else:
+                numeric.append((channel, data))
+    if not numeric:
+        raise InputError(path, "", f"no TDMS channel holds numeric samples (non-numeric: "
+                                   f"{skipped[:8]}, empty: {empty[:8]})")
+    return numeric, skipped, empty
 
 
-def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel,
+def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel, data: np.ndarray,
                  start_time: datetime | None, truncated: dict | None) -> RawChannel:
     properties = channel.properties
     if properties.get("wf_increment") is None:
@@ -224,7 +243,7 @@ def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel,
     late = 0.0  # how much later than the log this channel starts, s
     if start_time is not None and channel_start is not None:
         late = (channel_start - start_time).total_seconds()
-    values = np.asarray(channel.data, dtype=np.float64)
+    values = np.asarray(data, dtype=np.float64)
     where = f"the channel starts {late:g} s after the log's wf_start_time" if late else ""
     check_time_base(path, f"{name}.wf_increment", f"{name}.wf_start_offset", dt_s=dt,
                     t0_s=t0 + late, n=len(values), where=where)

@@ -305,6 +305,14 @@ def test_a_row_of_100000_extra_fields_is_refused_quickly(tmp_path, where):
         info.value.message)
 
 
+
+def test_a_header_line_of_100000_trailing_separators_reads_in_linear_time(tmp_path):
+    text = FILE_HEADER + segment(ROWS)
+    text = text.replace("Y_Unit_Label\tV\tV\t\n", "Y_Unit_Label\tV\tV" + "\t" * 100_000 + "\n")
+    log = read(write(tmp_path, text))
+    assert log.header["segment_headers"][0]["Y_Unit_Label"] == ["V", "V"]
+    assert log.channels["b"].unit == "V"
+
 # --- the fast path and the pandas path -------------------------------------------------------
 
 def read_both_paths(path: Path, monkeypatch, **options):

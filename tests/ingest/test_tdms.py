@@ -362,3 +362,42 @@ def test_string_channels_are_listed_not_read(tmp_path):
     log = read(path)
     assert set(log.channels) == {"G/x"}
     assert log.header["non_numeric_channels"] == ["G/note"]
+
+
+def test_channels_without_samples_are_listed_not_read(tmp_path):
+    path = tmp_path / "empty_channel.tdms"
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment([
+            nptdms.ChannelObject("G", "x", np.ones(3), properties={"wf_increment": 1.0}),
+            nptdms.ChannelObject("G", "none", np.zeros(0), properties={"wf_increment": 1.0}),
+        ])
+    log = read(path)
+    assert set(log.channels) == {"G/x"}
+    assert log.header["empty_channels"] == ["G/none"]
+
+
+def test_a_file_of_only_empty_or_text_channels_is_an_error(tmp_path):
+    path = tmp_path / "nothing.tdms"
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment([
+            nptdms.ChannelObject("G", "none", np.zeros(0), properties={"wf_increment": 1.0}),
+            nptdms.ChannelObject("G", "note", np.array(["a"])),
+        ])
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field == "" and "no TDMS channel holds numeric samples" in (
+        info.value.message)
+
+
+def test_daqmx_scales_npTDMS_cannot_apply_are_an_error_naming_the_channel(external_data,
+                                                                         tmp_path):
+    """raw1.tdms is DAQmx raw data scaled by its NI_Scale properties; with the scale's type
+    renamed npTDMS has no scaling for it."""
+    raw = (external_data / "tdms" / "raw1.tdms").read_bytes()
+    assert raw.count(b"NI_Scale[1]_Linear_Slope") >= 1
+    path = tmp_path / "raw1.tdms"
+    path.write_bytes(raw.replace(b"NI_Scale[1]_Linear_Slope", b"NI_Scale[1]_Linear_Slopx"))
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert info.value.field.startswith("Layer Data/")
+    assert "npTDMS cannot give the channel's values" in info.value.message
