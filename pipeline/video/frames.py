@@ -8,7 +8,14 @@ trusts the container: frame ``k`` is at ``k / fps`` on the camera clock with the
 * a folder's file numbers are the frame indices, so a missing number is a dropped frame: its
   index is skipped (timing stays right) and the source is flagged ``frames_dropped``;
 * a video file's presentation timestamps (``CAP_PROP_POS_MSEC``), when they advance, are checked
-  for gaps (dropped frames, ``frames_dropped``) and repeats (``frames_duplicated``).
+  for gaps (dropped frames, ``frames_dropped``) and repeats (``frames_duplicated``); timestamps
+  that are not finite, or that do not advance on the whole, tell nothing and are not used.
+
+What a file states is validated before it is used: a container's frame count
+(``CAP_PROP_FRAME_COUNT``, an estimate used only until the stream is read) counts when it is a
+finite number from 1 to :data:`MAX_FRAMES`, else it is taken as 1; every frame must have the
+pixel format the source opened with (8- or 16-bit unsigned, grey, BGR or BGRA) and its size,
+else the source is an :class:`InputError` naming the file and the frame.
 """
 from __future__ import annotations
 
@@ -22,6 +29,12 @@ import numpy as np
 from pipeline.errors import InputError
 
 FRAME_SUFFIXES = (".png", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
+#: Most frames a container's count may claim (an hour at 2,800 fps); beyond it the count is
+#: corrupt, and not used.
+MAX_FRAMES = 10_000_000
+#: Pixel depths and channel counts a frame may have.
+_DEPTHS = {np.dtype(np.uint8): 8, np.dtype(np.uint16): 16}
+_CHANNELS = (1, 3, 4)
 _NUMBER = re.compile(r"(\d+)(?=\.[^.]+$)")
 
 
@@ -63,7 +76,7 @@ class FrameSource:
         """
         if self.kind == "folder":
             for index, path in zip(self.indices, self._files, strict=True):
-                yield int(index), _grey(_imread(path))
+                yield int(index), self._checked(_grey(_imread(path)), path.name)
             return
         import cv2
 
@@ -75,11 +88,22 @@ class FrameSource:
                 if not ok:
                     break
                 stamps.append(cap.get(cv2.CAP_PROP_POS_MSEC))
-                yield len(stamps) - 1, _grey(frame)
+                which = f"frame {len(stamps) - 1}"
+                yield len(stamps) - 1, self._checked(_grey(_checked_pixels(frame, self.path,
+                                                                           which)), which)
         finally:
             cap.release()
             self.indices = np.arange(len(stamps))
             self.flags += [f for f in _timestamp_flags(np.array(stamps)) if f not in self.flags]
+
+
+    def _checked(self, frame: np.ndarray, which: str) -> np.ndarray:
+        """The frame, if it has the source's size and depth; else an :class:`InputError`."""
+        if frame.shape != self.shape or _DEPTHS.get(frame.dtype) != self.bit_depth:
+            raise InputError(self.path, which, f"a {frame.shape[1]}x{frame.shape[0]} "
+                             f"{frame.dtype} frame in a source of {self.shape[1]}x"
+                             f"{self.shape[0]} {self.bit_depth}-bit frames")
+        return frame
 
 
 def open_frames(path: Path, *, file: str, field: str = "video.file") -> FrameSource:
@@ -109,11 +133,11 @@ def _open_folder(path: Path, file: str, field: str) -> FrameSource:
     numbers = np.array([n for n, _ in numbered])
     if len(np.unique(numbers)) != len(numbers):
         raise InputError(file, field, "two frame files share a number")
-    first = _imread(numbered[0][1])
+    first = _grey(_imread(numbered[0][1]))
     flags = ["frames_dropped"] if np.any(np.diff(numbers) > 1) else []
     return FrameSource(
-        path=path, kind="folder", indices=numbers - numbers[0], shape=first.shape[:2],
-        bit_depth=16 if first.dtype == np.uint16 else 8, flags=flags, _files=[p for _, p in numbered],
+        path=path, kind="folder", indices=numbers - numbers[0], shape=first.shape,
+        bit_depth=_DEPTHS[first.dtype], flags=flags, _files=[p for _, p in numbered],
     )
 
 
@@ -142,19 +166,31 @@ def _open_video(path: Path, file: str, field: str) -> FrameSource:
             if not ok:
                 raise InputError(file, field, "the video holds no readable frame")
             # the container's count is an estimate; the stream itself has the last word
-            count = max(1, int(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+            count = _frame_count(cap.get(cv2.CAP_PROP_FRAME_COUNT))
         finally:
             cap.release()
-        return FrameSource(path=path, kind="video", indices=np.arange(count), shape=frame.shape[:2],
-                           bit_depth=16 if frame.dtype == np.uint16 else 8, luma_plane=luma)
+        grey = _grey(_checked_pixels(frame, file, field))
+        return FrameSource(path=path, kind="video", indices=np.arange(count), shape=grey.shape,
+                           bit_depth=_DEPTHS[grey.dtype], luma_plane=luma)
     raise AssertionError("unreachable")  # the BGR attempt returns or raises
+
+
+def _frame_count(claimed: float) -> int:
+    """A container's frame count if it is plausible (module docstring), else 1."""
+    if not (np.isfinite(claimed) and 1 <= claimed <= MAX_FRAMES):
+        return 1
+    return int(claimed)
 
 
 def _timestamp_flags(stamps_ms: np.ndarray) -> list[str]:
     steps = np.diff(stamps_ms)
     if len(steps) < 2 or not np.any(steps):  # the container gives no timestamps
         return []
+    if not np.isfinite(stamps_ms).all():
+        return []  # corrupt timestamps tell nothing (timing is k / fps anyway)
     typical = np.median(steps)
+    if not typical > 0:
+        return []  # timestamps that do not advance on the whole: not a clock
     flags = []
     if np.any(steps > 1.5 * typical):
         flags.append("frames_dropped")
@@ -169,6 +205,16 @@ def _imread(path: Path) -> np.ndarray:
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise InputError(path, "", "unreadable image")
+    return _checked_pixels(image, path, "")
+
+
+def _checked_pixels(image: np.ndarray, file, field: str) -> np.ndarray:
+    """The image if its pixels are 8- or 16-bit unsigned, grey, BGR or BGRA (what the analysis
+    takes); else an :class:`InputError` (a float or 32-bit TIFF, a two-channel PNG ...)."""
+    channels = 1 if image.ndim == 2 else image.shape[2] if image.ndim == 3 else 0
+    if image.dtype not in _DEPTHS or channels not in _CHANNELS or min(image.shape[:2]) < 1:
+        raise InputError(file, field, f"unsupported pixels: {image.dtype} with {channels} "
+                         "channels; frames must be 8- or 16-bit unsigned grey, BGR or BGRA")
     return image
 
 
@@ -181,6 +227,8 @@ def _grey(frame: np.ndarray) -> np.ndarray:
     """
     import cv2
 
+    if frame.ndim == 3 and frame.shape[2] == 1:
+        return frame[:, :, 0]
     if frame.ndim == 3:
         green = cv2.extractChannel(frame, 1)
         corner = frame[:8, :8]
