@@ -15,9 +15,10 @@ section 4, as a :class:`~pipeline.ingest.registry.LogSpec`):
 - Lines end with LF or CRLF. A carriage return alone (inside a line, or as the line end of a
   classic Mac OS file) is an error naming its line: pandas and pyarrow would end a row there
   and the line-by-line reading of this module would not, so rows and line numbers would part.
-- A field may be quoted (``"1.5"``, ``"time (s)"``), and the quotes must close on their line:
-  an unclosed quote is an error naming its line (a quoted field spanning lines is not data a
-  logger writes, and pandas would swallow the following lines into it).
+- A field may be quoted (``"1.5"``, ``"time (s)"``), and the quotes must close on their line
+  and enclose the whole field: an unclosed quote, or text after a closing quote, is an error
+  naming its line (a quoted field spanning lines is not data a logger writes, and pandas would
+  swallow the following lines into it).
 - Empty lines are skipped. Every other line must have as many fields as the names line; a
   line of a form feed or vertical tab is not empty (pandas reads it as a row).
 - Cells are numbers in the ``decimal`` notation (``inf`` included), or empty or ``nan`` for a
@@ -858,7 +859,11 @@ def _fields(line: str, sep: str, path: Path, line_no: int) -> list[str]:
         if line.count('"') % 2:  # a doubled quote inside a quoted field counts two
             raise InputError(path, f"line {line_no}", "a quote (\") that does not close on its "
                              "line; quoted fields must end on the line they start")
-        return next(csv.reader([line], delimiter=sep))
+        try:  # strict: text after a closing quote (`"1"2`) is an error, as it is to pandas
+            return next(csv.reader([line], delimiter=sep, strict=True))
+        except csv.Error as exc:
+            raise InputError(path, f"line {line_no}", f"malformed quoting ({exc}); a quoted "
+                             "field is a whole field, its quotes doubled inside") from None
     return line.split(sep)
 
 

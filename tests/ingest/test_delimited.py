@@ -395,6 +395,19 @@ def test_an_unclosed_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fa
     assert "does not close on its line" in info.value.message
 
 
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
+def test_text_after_a_closing_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fast):
+    """Both quotes present, but the second field goes on past its closing quote: pandas would
+    read on into the next lines."""
+    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    lines = GOOD.splitlines()
+    lines[2] = '1,1.5",",-1'
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(InputError) as info:
+        read(path, time_column="t", delimiter=",")
+    assert info.value.field == "line 3" and "malformed quoting" in info.value.message
+
+
 def test_quoted_names_and_quoted_numbers_still_read(tmp_path):
     path = write(tmp_path, '"t","P 1"\n"0","1.5"\n1,"2.5"\n')
     log = read(path, time_column="t", delimiter=",")
