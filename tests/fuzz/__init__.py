@@ -1,0 +1,1 @@
+"""Mutation fuzzing of the readers: targets, mutators, seeds and the harness (see harness.py)."""
