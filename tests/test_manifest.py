@@ -217,14 +217,14 @@ def test_names_with_dots_dashes_and_underscores_are_kept(tmp_path):
     assert load_run_manifest(run, tmp_path).sensors[1]["name"] == "P1.a-b_c"
 
 
-@pytest.mark.parametrize("delimiter", ["é", "\\n", "\\r", "\\u0000", "a", "7", '\\"', "'", "-", "+", ";;"])
+@pytest.mark.parametrize("delimiter", ["é", "\\n", "\\r", "\\u0000", "a", "7", '\\"', ".", "-", "+", ";;"])
 def test_delimiters_the_reader_cannot_use_are_refused(tmp_path, delimiter):
     _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"', f'time_column = "time"\ndelimiter = "{delimiter}"')
     error = _error(tmp_path)
     assert error.field == "logs[0].delimiter", error
 
 
-@pytest.mark.parametrize(("delimiter", "decimal"), [(".", "."), (",", ",")])
+@pytest.mark.parametrize(("delimiter", "decimal"), [(",", ",")])
 def test_delimiter_equal_to_decimal_separator_is_refused(tmp_path, delimiter, decimal):
     _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"',
           f'time_column = "time"\ndelimiter = "{delimiter}"\ndecimal = "{decimal}"')
@@ -232,10 +232,40 @@ def test_delimiter_equal_to_decimal_separator_is_refused(tmp_path, delimiter, de
     assert error.field == "logs[0].delimiter" and "decimal separator" in error.message
 
 
-@pytest.mark.parametrize("delimiter", [",", ";", "\\t", " ", "|", ":"])
+@pytest.mark.parametrize("delimiter", [",", ";", "\\t", " ", "|", ":", "'"])
 def test_usable_delimiters_are_accepted(tmp_path, delimiter):
     _edit(write_csv_run(tmp_path, "R1"), 'time_column = "time"', f'time_column = "time"\ndelimiter = "{delimiter}"')
     assert len(load_run_manifest(tmp_path / "R1", tmp_path).logs[0]["delimiter"]) == 1
+
+
+@pytest.mark.parametrize("decimal", [".", ","])
+def test_schema_and_text_reader_take_the_same_delimiters(tmp_path, decimal):
+    """Every ASCII character and a few others: the manifest accepts a delimiter exactly when
+    the text reader can use it."""
+    import json
+
+    from pipeline.errors import InputError
+    from pipeline.ingest.delimited import check_delimiter
+
+    run = write_csv_run(tmp_path, "R1")
+    template = (run / "run.toml").read_text()
+    disagree = []
+    for char in [chr(i) for i in range(128)] + ["é", "\u00a0", "\u2028", "；"]:
+        options = f'time_column = "time"\ndelimiter = {json.dumps(char)}\ndecimal = "{decimal}"'
+        (run / "run.toml").write_text(template.replace('time_column = "time"', options, 1))
+        try:
+            load_run_manifest(run, tmp_path)
+            manifest_takes = True
+        except ManifestError:
+            manifest_takes = False
+        try:
+            check_delimiter(run / "daq.csv", "logs[0].delimiter", char, decimal)
+            reader_takes = True
+        except InputError:
+            reader_takes = False
+        if manifest_takes != reader_takes:
+            disagree.append(char)
+    assert disagree == []
 
 
 def test_byte_order_mark_is_accepted(tmp_path):
