@@ -127,3 +127,30 @@ def test_two_sensors_on_one_channel_both_calibrated():
     p1, p1b = channels["P1"], channels["P1b"]
     assert len(p1b.values) == len(p1.values)
     assert np.allclose(p1b.values * 2000.0, p1.values)
+
+
+def test_untriggered_local_log_against_utc_log_is_an_input_error_not_a_type_error():
+    """A naive (local) start against an aware (UTC) one: without a zone for the naive log the
+    run fails naming the field to set; with the zone the offset is the true one."""
+    from datetime import timezone
+
+    from pipeline.manifest import LogClock
+
+    logs = _two_logs()
+    logs["daq"].start_time = datetime(2026, 3, 14, 10, 0, tzinfo=UTC)
+    logs["basal"].start_time = datetime(2026, 3, 14, 11, 0, 0, 250000)  # UTC+1 wall clock
+    sensors = [s for s in _sensors() if s["name"] != "T2"]
+    with pytest.raises(InputError) as info:
+        calibrate_logs(sensors, logs, "R/run.toml", {"daq": "d", "basal": "b.lvm"},
+                       {"daq": LogClock(None, "logs[0].time_zone"), "basal": LogClock(None, "logs[1].time_zone")})
+    assert info.value.field == "logs[1].time_zone" and "'basal' (b.lvm)" in info.value.message
+    clocks = {"daq": LogClock(None, "logs[0].time_zone"), "basal": LogClock(timezone(timedelta(hours=1)), "logs[1].time_zone")}
+    _, _, alignment = calibrate_logs(sensors, _two_logs_with_starts(logs), "R/run.toml", {"daq": "d", "basal": "b"}, clocks)
+    assert alignment["basal"]["time_zero_s"] == pytest.approx(0.45)
+
+
+def _two_logs_with_starts(previous):
+    logs = _two_logs()
+    for name in logs:
+        logs[name].start_time = previous[name].start_time
+    return logs
