@@ -240,7 +240,9 @@ def read_and_calibrate(manifest: Manifest, specs: list[LogSpec] | None = None, p
     specs = specs or [LogSpec.from_manifest(entry, i) for i, entry in enumerate(manifest.logs)]
     paths = paths or {spec.name: manifest.resolve(spec.file, f"{spec.field}.file") for spec in specs}
     logs = _read_logs(manifest, specs, paths)
-    channels, flags, alignment = calibrate_logs(manifest.sensors, logs, manifest.display_path, {s.name: s.file for s in specs})
+    channels, flags, alignment = calibrate_logs(
+        manifest.sensors, logs, manifest.display_path, {s.name: s.file for s in specs}, manifest.log_clocks()
+    )
     for log in logs.values():
         flags += [f for f in log.flags if f not in flags]
     return logs, channels, flags, alignment

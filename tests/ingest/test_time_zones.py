@@ -226,3 +226,23 @@ def test_empty_and_nan_cells_in_an_lvm_trigger_column_do_not_hide_the_step(tmp_p
     step = find_trigger_step(values)
     assert step is not None and step.rising
     assert step.time_s(0.0, 1e-3, None) == pytest.approx(0.400, abs=1e-9)
+
+
+def test_pipeline_ingest_aligns_tdms_with_a_local_lvm_once_the_zone_is_given(tmp_path):
+    """End to end: the zone reaches calibration through ``pipeline ingest``, and without it the
+    run fails alone naming the field."""
+    from pipeline.cli import main
+    from pipeline.store import read_run
+
+    tdms_start, zone, offset_h = CASES["summer, CEST"]
+    lvm_local = (tdms_start + timedelta(seconds=LVM_LAG_S) + timedelta(hours=offset_h)).replace(tzinfo=None)
+    zoned, bare = tmp_path / "zoned", tmp_path / "bare"
+    zoned.mkdir(), bare.mkdir()
+    _campaign(zoned, tdms_start, lvm_local, log_zone=zone)
+    _campaign(bare, tdms_start, lvm_local)
+    assert main(["ingest", str(zoned), "--out", str(tmp_path / "out1")]) == 0
+    run = read_run(tmp_path / "out1" / "runs" / "R1.h5")
+    n1 = run.channels["N1"]
+    assert n1.t[np.argmax(n1.values > 400.0)] == pytest.approx(NORMAL_STEP_S + LVM_LAG_S - TRIGGER_S, abs=0.5 / LVM_HZ)
+    assert main(["ingest", str(bare), "--out", str(tmp_path / "out2")]) == 1
+    assert not (tmp_path / "out2" / "runs" / "R1.h5").exists()
