@@ -76,7 +76,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pa_csv
-from pandas.errors import ParserError
+from pandas.errors import EmptyDataError, ParserError
 
 from pipeline import __version__
 from pipeline.errors import InputError
@@ -650,7 +650,9 @@ def parse_block(block: TextBlock, names: list[str], *, min_fields: int,
             len(frame) * (width - 1)
         ):
             raise ParserError("field counts differ between rows")
-    except ParserError:
+    except (ParserError, EmptyDataError):
+        # EmptyDataError: pandas' pyarrow engine finds no columns in a single row without a
+        # final newline; the C engine reads it
         width = block.check_field_counts(names, min_fields, max_fields)
         engine = "c"  # it takes rows of different widths, pyarrow does not
         try:

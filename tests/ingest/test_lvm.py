@@ -313,6 +313,14 @@ def test_a_header_line_of_100000_trailing_separators_reads_in_linear_time(tmp_pa
     assert log.header["segment_headers"][0]["Y_Unit_Label"] == ["V", "V"]
     assert log.channels["b"].unit == "V"
 
+
+def test_a_single_data_row_without_a_final_newline_and_a_comment(tmp_path):
+    """pandas' pyarrow engine finds no columns in it; the C engine reads it."""
+    path = write(tmp_path, FILE_HEADER + segment([ROWS[1] + "\tnote"]).rstrip("\n"))
+    log = read(path)
+    np.testing.assert_array_equal(log.channels["b"].values, [-1.25])
+    assert log.header["comments"] == ["note"]
+
 # --- the fast path and the pandas path -------------------------------------------------------
 
 def read_both_paths(path: Path, monkeypatch, **options):
