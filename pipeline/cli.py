@@ -158,7 +158,16 @@ def _cmd_video(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _main(sys.argv[1:] if argv is None else list(argv))
+    except KeyboardInterrupt:  # before a command began (imports, parsing): nothing was written
+        from pipeline.errors import INTERRUPTED
+
+        print(f"pipeline: {INTERRUPTED}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: list[str]) -> int:
     if argv[:1] == ["dem"] and argv[1:2]:  # `dem OUT` has a positional: studies dispatch first
         from pipeline import cli_dem_studies
 

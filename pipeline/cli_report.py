@@ -56,7 +56,7 @@ def cmd_report(args) -> int:
     """Handler of ``pipeline report`` (returns the exit code)."""
     from pipeline.errors import isolated
     from pipeline.report import build_report
-    from pipeline.store import check_writable
+    from pipeline.store import check_writable, remove_stale_temporaries
 
     out = Path(args.out)
     if not (out / "runs").is_dir() and not (out / "results.csv").is_file():
@@ -64,6 +64,7 @@ def cmd_report(args) -> int:
               "(run `pipeline ingest` and `pipeline reduce` first)", file=sys.stderr)
         return EXIT_RUN_FAILED
     check_writable(out, ("report",))
+    remove_stale_temporaries(out / "report")  # of a killed earlier build
     result, error = isolated(lambda: build_report(
         out, campaign_dir=args.campaign, alpha_u=args.alpha_u,
         progress=lambda title: print(f"report: {title}", file=sys.stderr, flush=True)),

@@ -69,6 +69,10 @@ def atomic_h5(target: Path, mode: str = "w") -> Iterator[h5py.File]:
         with h5py.File(tmp, "a" if mode == "a" else "w") as h5:
             yield h5
         os.replace(tmp, target)
+    except OSError as exc:
+        if exc.filename is None:  # HDF5's errors (a full disk, ...) do not name the file in OSError's way
+            raise OSError(exc.errno, f"cannot write the run file ({exc})", str(target)) from exc
+        raise
     finally:
         tmp.unlink(missing_ok=True)
 

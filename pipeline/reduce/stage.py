@@ -176,6 +176,7 @@ def reduce_campaign(
     out_dir = Path(out_dir)
     check_writable(out_dir)
     result = ReduceReport()
+    remove_stale_temporaries(out_dir)  # of the tables, left by a killed reduce
     if (out_dir / "runs").is_dir():
         remove_stale_temporaries(out_dir / "runs")
     paths = run_files(out_dir)

@@ -298,3 +298,20 @@ def test_an_out_that_cannot_be_written_is_a_usage_error(campaign, tmp_path, caps
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"output folder {blocked} is a file, not a folder" in err, err
     assert "Traceback" not in err
+
+
+def test_a_full_disk_fails_the_run_being_written_naming_its_file(campaign, tmp_path, capsys):
+    """The run file's temporary is made a link to /dev/full, so its writes fail with ENOSPC as on
+    a full disk (the temporary's name has this process's pid: ingest runs in this process)."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    runs = tmp_path / "out" / "runs"
+    runs.mkdir(parents=True)
+    (runs / f".R-lvm.h5.tmp-{os.getpid()}").symlink_to("/dev/full")
+    assert _ingest(campaign, tmp_path / "out") == 1
+    captured = capsys.readouterr()
+    assert "2 done, 0 unchanged (skipped), 1 failed" in captured.out
+    failed = [line for line in captured.err.splitlines() if "FAILED" in line]
+    assert len(failed) == 1 and failed[0].startswith(f"  FAILED R-lvm: {runs / 'R-lvm.h5'}: cannot write the run file")
+    assert "internal error" not in failed[0] and "Traceback" not in captured.err
+    assert sorted(p.name for p in runs.iterdir()) == ["R-csv.h5", "R-tdms.h5"]  # and no temporary
