@@ -37,7 +37,7 @@ import numpy as np
 
 from fuzz.mutators import FOR_TARGET, PRESERVING
 from fuzz.seeds import Seed
-from fuzz.targets import TARGETS, Invalid, fingerprint
+from fuzz.targets import EXTRA_TARGETS, TARGETS, Invalid, fingerprint
 from pipeline.errors import InputError
 
 OUTCOMES = ("ok", "input_error", "invalid", "crash", "hang", "memory")
@@ -79,10 +79,11 @@ class Report:
 
     def table(self) -> str:
         targets = sorted({t for t, _ in self.counts})
-        lines = [f"{'format':<10}" + "".join(f"{o:>12}" for o in OUTCOMES) + f"{'total':>9}"]
+        width = max(len("format"), *map(len, targets)) + 2
+        lines = [f"{'format':<{width}}" + "".join(f"{o:>12}" for o in OUTCOMES) + f"{'total':>9}"]
         for t in targets:
             row = [self.counts[(t, o)] for o in OUTCOMES]
-            lines.append(f"{t:<10}" + "".join(f"{n:>12}" for n in row) + f"{sum(row):>9}")
+            lines.append(f"{t:<{width}}" + "".join(f"{n:>12}" for n in row) + f"{sum(row):>9}")
         return "\n".join(lines)
 
 
@@ -114,8 +115,10 @@ def _mutators() -> dict:
 
 
 def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
-        time_limit_s: float = TIME_LIMIT_S, warm_up: bool = True, progress=None) -> Report:
-    """Run ``cases`` on ``workers`` processes; see the module docstring.
+        time_limit_s: float = TIME_LIMIT_S, warm_up: bool = True, max_seconds: float | None = None,
+        progress=None) -> Report:
+    """Run ``cases`` on ``workers`` processes; see the module docstring. With ``max_seconds``
+    no case is started after that long (``Report.n_cases`` then counts those run).
 
     With ``warm_up`` the seeds are first read here, in the parent: their reads anchor the
     preserving mutations, and the workers forked afterwards start with every reader imported.
@@ -130,6 +133,8 @@ def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
     done = 0
     try:
         while pending or busy:
+            if max_seconds is not None and time.monotonic() - start > max_seconds:
+                pending.clear()
             for k, worker in enumerate(pool):
                 if k not in busy and pending:
                     case = pending.pop()
@@ -162,6 +167,7 @@ def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
         for worker in pool:
             worker.stop()
     report.seconds = time.monotonic() - start
+    report.n_cases = done
     return report
 
 
@@ -243,7 +249,7 @@ def _call(target: str, data: bytes, workdir: Path, options: dict):
     shutil.rmtree(case_dir, ignore_errors=True)
     case_dir.mkdir()
     try:
-        return TARGETS[target](data, case_dir, options)
+        return {**TARGETS, **EXTRA_TARGETS}[target](data, case_dir, options)
     finally:
         shutil.rmtree(case_dir, ignore_errors=True)
 

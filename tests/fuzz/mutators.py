@@ -282,12 +282,28 @@ def tdms_random_properties(rng, data: bytes) -> bytes:
     return buffer.getvalue()
 
 
+def _stacking(mutators: list[Mutator], name: str) -> Mutator:
+    """A mutator applying 2 to 4 of ``mutators`` in turn (faults seldom come alone)."""
+    def stacked(rng, data: bytes) -> bytes:
+        for _ in range(int(rng.integers(2, 5))):
+            data = _choice(rng, mutators)(rng, data)
+        return data
+    stacked.__name__ = name
+    return stacked
+
+
+stacked_bytes = _stacking(BYTE_MUTATORS, "stacked_bytes")
+stacked_text = _stacking([*BYTE_MUTATORS, *[m for m in TEXT_MUTATORS if m is not many_fields]],
+                         "stacked_text")
+
 #: The mutators fuzzing each target.
 FOR_TARGET: dict[str, list[Mutator]] = {
-    "tdms": [*BYTE_MUTATORS, tdms_random_properties, tdms_random_properties,
+    "tdms": [*BYTE_MUTATORS, stacked_bytes, tdms_random_properties, tdms_random_properties,
              tdms_random_properties],
-    "lvm": [*BYTE_MUTATORS, *TEXT_MUTATORS],
-    "delimited": [*BYTE_MUTATORS, *TEXT_MUTATORS],
-    "video": BYTE_MUTATORS,
-    "frames": BYTE_MUTATORS,
+    "lvm": [*BYTE_MUTATORS, *TEXT_MUTATORS, stacked_text, stacked_text],
+    "delimited": [*BYTE_MUTATORS, *TEXT_MUTATORS, stacked_text, stacked_text],
+    "video": [*BYTE_MUTATORS, stacked_bytes],
+    "frames": [*BYTE_MUTATORS, stacked_bytes],
 }
+for _name in ("tdms", "lvm", "delimited"):
+    FOR_TARGET[f"{_name}+calibrate"] = FOR_TARGET[_name]

@@ -197,3 +197,36 @@ def read_frames(data: bytes, workdir: Path, options: dict) -> list:
         (folder / name).write_bytes(other)
     (folder / options["name"]).write_bytes(data)
     return _stream(open_frames(folder, file="frames"))
+
+
+# --- beyond the readers ----------------------------------------------------------------------
+
+#: Targets run only when asked for (the benchmark's ``--calibrate``): they fuzz code after the
+#: readers, so a failure there is a finding for that code, not for the readers.
+EXTRA_TARGETS: dict[str, TargetFn] = {}
+
+
+def _calibrated(reader: TargetFn) -> TargetFn:
+    """The log as the reader returns it, then calibrated and aligned as ingest does: every
+    channel a pressure sensor (gain 2, offset 1), the last one the trigger."""
+    def calibrate(data: bytes, workdir: Path, options: dict):
+        from pipeline.ingest.calibrate import calibrate_logs
+
+        log = reader(data, workdir, options)
+        names = list(log.channels)
+        sensors = [{"name": f"S{k}", "kind": "barrier_pressure", "log": "log", "channel": name,
+                    "gain": 2.0, "offset": 1.0, "unit": "Pa", "height_m": 0.01}
+                   for k, name in enumerate(names[:-1])]
+        sensors.append({"name": "TRIG", "kind": "trigger", "log": "log", "channel": names[-1],
+                        "gain": 1.0, "offset": 0.0, "unit": "V"})
+        channels, flags, alignment = calibrate_logs(sensors, {"log": log}, "run.toml",
+                                                    {"log": log.path.name})
+        for name, channel in channels.items():
+            if not np.isfinite(channel.t).all():
+                raise Invalid(f"calibrated channel {name!r} has non-finite times")
+        return sorted(channels)
+    return calibrate
+
+
+for _name in ("tdms", "lvm", "delimited"):
+    EXTRA_TARGETS[f"{_name}+calibrate"] = _calibrated(TARGETS[_name])
