@@ -181,3 +181,31 @@ def test_registry_picks_the_module_whose_sniff_accepts_the_file(written):
     module = registry.reader_for(written.path)
     assert getattr(module, written.sniff)(written.path)
     assert written.path.suffix in module.SUFFIXES
+
+
+def test_every_read_meets_the_invariants_the_fuzz_harness_checks(written):
+    from fuzz.targets import check_raw_log
+
+    log = read_log(written.path, written.spec)
+    check_raw_log(log, written.format, equal_lengths=written.format != "tdms")
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"values": np.empty(0)}, "values"),
+    ({"t0_s": 2e7}, "time axis"),
+    ({"dt_s": 1e-12}, "dt_s"),
+    ({"dt_s": None, "time_s": np.array([0.0, 1.0, 1.0])}, "strictly increasing"),
+    ({"dt_s": None, "time_s": np.array([0.0, np.nan, 2.0])}, "not finite"),
+], ids=["empty", "late", "tiny-dt", "repeated-time", "nan-time"])
+def test_the_invariants_refuse_a_log_that_breaks_them(written, change, words):
+    """The harness's oracle can fail: a channel of the read log changed to break one rule."""
+    from fuzz.targets import Invalid, check_raw_log
+
+    log = read_log(written.path, written.spec)
+    channel = next(iter(log.channels.values()))
+    if "values" not in change:
+        channel.values = channel.values[:3]
+    for key, value in change.items():
+        object.__setattr__(channel, key, value)
+    with pytest.raises(Invalid, match=words):
+        check_raw_log(log, written.format, equal_lengths=False)
