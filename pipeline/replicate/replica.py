@@ -41,6 +41,7 @@ station has no approach depth (NaN, flag ``no_depth``), not h = 0.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -74,6 +75,12 @@ PRE_TRIGGER_S = 0.05
 #: Static-load window of the replica's reduction, s (inside the 0.3 s static hold of the stop rule).
 REPLICA_STATIC_WINDOW_S = 0.2
 REPLICA_STATIC_MIN_DELAY_S = 0.1
+#: Young's modulus factor of the one stiffer rerun of a replicate whose grains overlapped past
+#: ``max_overlap`` (a dense front jammed against a wall: force chains load single contacts far
+#: beyond one grain's impact). Hertz overlap at a given load falls as E^(-2/3), at a given
+#: impact speed as E^(-2/5): x5 -> 0.34 and 0.53 of the overlap; the time step shrinks as
+#: E^(-2/5), so the rerun costs ~1.9x the run it replaces (flag ``dem_stiffened``).
+STIFFEN_FACTOR = 5.0
 #: Channel kinds the replicate emulates.
 EMULATED_KINDS = ("barrier_pressure", "barrier_force", "basal_normal")
 
@@ -124,6 +131,10 @@ def settle(replica: ReplicaScene, config: DemConfig, *, threads: int = 1) -> tup
 class ReplicateError(Exception):
     """A replicate that cannot run as configured; the message names the file and field
     (a plain exception, so it pickles back from a scale-out worker)."""
+
+
+class TooSoftError(ReplicateError):
+    """Grains overlapped past ``max_overlap``: the replicate's stiffness is too low for it."""
 
 
 def _released_scene(spec, manifest, config, threads, progress) -> tuple[ReplicaScene, float]:
@@ -207,7 +218,7 @@ def _simulate(spec, replica: ReplicaScene, config, threads, progress, offset_s: 
         e_star = config.youngs_modulus_pa / (2.0 * (1.0 - config.poisson_ratio**2))
         rho = float(scene.material.density)
         v_limit = math.sqrt(MAX_OVERLAP ** 2.5 * 12.0 * e_star / (15.0 * math.pi * rho))
-        raise ReplicateError(
+        raise TooSoftError(
             f"{where}: {field}: {exc}. The grains are too soft for this flow's impact speeds: a grain "
             "hitting a wall at v overlaps it by (15 pi rho v^2 / (12 E*))^(2/5) of its radius "
             f"(Hertz, E* = E / (2 (1 - nu^2))), the stop limit at v = {v_limit:.2g} m/s with "
@@ -248,7 +259,56 @@ def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | N
         ``mass_kg``.
     """
     start = time.perf_counter()
-    manifest, config = spec["manifest"], DemConfig.from_dict(spec["config"])
+    config = DemConfig.from_dict(spec["config"])
+    stiffened = False
+    try:
+        replica, result, sensors, record_dt, snapshots, settle_s, corrections = _run(spec, config, progress)
+    except TooSoftError:  # once more, stiffer (STIFFEN_FACTOR); a second failure is the user's
+        exc_e = config.youngs_modulus_pa
+        config = dataclasses.replace(config, youngs_modulus_pa=config.youngs_modulus_pa * STIFFEN_FACTOR)
+        stiffened = True
+        try:
+            replica, result, sensors, record_dt, snapshots, settle_s, corrections = _run(spec, config, progress)
+        except TooSoftError as again:
+            raise TooSoftError(f"{again} (this was already the rerun x{STIFFEN_FACTOR:g} stiffer; "
+                               f"the first run failed at E = {exc_e:.3g} Pa)") from None
+    scene, layout = replica.scene, replica.layout
+    arrays = sensors.arrays()
+    # wall forces: the snapshots' interval means, averaged over each record interval
+    walls = result.wall_forces
+    whole = (len(walls) - 1) // snapshots * snapshots
+    walls = np.concatenate([walls[:1], walls[1:1 + whole].reshape(-1, snapshots, *walls.shape[1:]).mean(axis=1)])
+    barrier = [result.wall_names.index(w) for w in layout.barrier_walls]
+    arrays["barrier_force_x_n"] = walls[:, barrier, 0].sum(axis=1)
+    arrays["wall_forces_n"] = walls
+    arrays["final_x_m"] = sensors.final_x
+    arrays["radius_m"] = scene.radius.copy()
+    flags = list(replica.flags)
+    if corrections:
+        flags.append("dem_feed_corrected")
+    if stiffened:
+        flags.append("dem_stiffened")
+    if result.stopped_early:
+        flags.append("dem_stopped_early")
+    return {
+        "run_id": spec["run_id"], "arrays": arrays, "layout": asdict(layout),
+        "geometry": replica.geometry, "flags": flags, "wall_names": list(result.wall_names), "config": config.to_dict(),
+        "n_particles": int(scene.n_spheres), "mass_kg": float(scene.mass.sum()),
+        "dt_s": float(result.dt), "dt_limit_s": float(result.dt_limit),
+        "contact_time_s": float(result.contact_time), "record_dt_s": float(record_dt),
+        "snapshots": int(snapshots),
+        "simulated_s": float(result.t[-1]), "settle_s": float(settle_s),
+        "n_steps": int(result.n_steps), "max_overlap": float(result.max_overlap),
+        "threads": int(result.threads), "stopped_early": bool(result.stopped_early),
+        "stop_reason": sensors.stop.reason, "wall_s": time.perf_counter() - start,
+        "package_version": __version__,
+    }
+
+
+def _run(spec: dict[str, Any], config: DemConfig, progress):
+    """Build and simulate one replicate with ``config``: (replica, dem result, sensors, record dt,
+    snapshots, settling time, feed corrections)."""
+    manifest = spec["manifest"]
     threads = int(spec.get("threads") or 1)
     corrections = 0
     if not config.inflow:
@@ -267,35 +327,7 @@ def replicate(spec: dict[str, Any], progress: Callable[[float, float], None] | N
                 break
             fed, corrections, offset = fed_next, corrections + 1, offset + float(result.t[-1])
         replica.geometry["corrections"] = corrections
-    scene, layout = replica.scene, replica.layout
-    arrays = sensors.arrays()
-    # wall forces: the snapshots' interval means, averaged over each record interval
-    walls = result.wall_forces
-    whole = (len(walls) - 1) // snapshots * snapshots
-    walls = np.concatenate([walls[:1], walls[1:1 + whole].reshape(-1, snapshots, *walls.shape[1:]).mean(axis=1)])
-    barrier = [result.wall_names.index(w) for w in layout.barrier_walls]
-    arrays["barrier_force_x_n"] = walls[:, barrier, 0].sum(axis=1)
-    arrays["wall_forces_n"] = walls
-    arrays["final_x_m"] = sensors.final_x
-    arrays["radius_m"] = scene.radius.copy()
-    flags = list(replica.flags)
-    if corrections:
-        flags.append("dem_feed_corrected")
-    if result.stopped_early:
-        flags.append("dem_stopped_early")
-    return {
-        "run_id": spec["run_id"], "arrays": arrays, "layout": asdict(layout),
-        "geometry": replica.geometry, "flags": flags, "wall_names": list(result.wall_names), "config": config.to_dict(),
-        "n_particles": int(scene.n_spheres), "mass_kg": float(scene.mass.sum()),
-        "dt_s": float(result.dt), "dt_limit_s": float(result.dt_limit),
-        "contact_time_s": float(result.contact_time), "record_dt_s": float(record_dt),
-        "snapshots": int(snapshots),
-        "simulated_s": float(result.t[-1]), "settle_s": float(settle_s),
-        "n_steps": int(result.n_steps), "max_overlap": float(result.max_overlap),
-        "threads": int(result.threads), "stopped_early": bool(result.stopped_early),
-        "stop_reason": sensors.stop.reason, "wall_s": time.perf_counter() - start,
-        "package_version": __version__,
-    }
+    return replica, result, sensors, record_dt, snapshots, settle_s, corrections
 
 
 def replicate_task(spec: dict[str, Any]) -> dict[str, Any]:

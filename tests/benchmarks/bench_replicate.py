@@ -66,7 +66,7 @@ def prepare(kind: str, root: Path, table: str, seed: int | None) -> tuple[Path, 
     return camp, out
 
 
-def report(out: Path, wall: float) -> None:
+def report(out: Path, wall: float, runs: list[str] | None = None) -> None:
     comparison = pd.read_csv(out / "comparison.csv", dtype={"run_id": str})
     results = pd.read_csv(out / "results.csv", dtype={"run_id": str}).set_index("run_id")
     dem = pd.read_csv(out / "dem_results.csv", dtype={"run_id": str}).set_index("run_id")
@@ -90,7 +90,9 @@ def report(out: Path, wall: float) -> None:
                          f"{verdict}")
         print(f"RUN {run} " + "; ".join(parts))
     n = int(comparison.dem_n_particles.notna().sum())
-    print(f"SUMMARY approach matched in {matched}/{n} runs (v within 5 %, h within 10 %, every replica)")
+    missing = sorted(set(runs or results.index) - set(comparison.run_id[comparison.dem_n_particles.notna()]))
+    print(f"SUMMARY approach matched in {matched}/{n + len(missing)} runs (v within 5 %, h within 10 %, "
+          f"every replica)" + (f"; no replicate (failed in the DEM): {', '.join(missing)}" if missing else ""))
     for q, c in counts.items():
         print(f"SUMMARY {q}: " + ", ".join(f"{k} {v}" for k, v in c.items()))
     print(f"SUMMARY wall {wall:.0f} s for `pipeline dem` on {n} runs")
@@ -157,7 +159,7 @@ def main() -> None:
         command += ["--workers", str(args.workers)]
     start = time.perf_counter()
     cli(command)
-    report(out, time.perf_counter() - start)
+    report(out, time.perf_counter() - start, args.runs)
 
 
 if __name__ == "__main__":

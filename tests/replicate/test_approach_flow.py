@@ -70,16 +70,24 @@ def test_the_bed_of_a_uniform_reach_has_friction_tan_theta():
     assert inflow.uniform_bed_friction(20.0) == pytest.approx(0.36397, rel=1e-4)
 
 
-def test_a_small_steady_replicate_reproduces_the_imposed_v_and_h():
+def test_a_small_steady_replicate_reproduces_the_imposed_v_and_h_rerun_stiffer_when_too_soft():
     """A check dam on a 28 deg slope (not an example slope), v = 1.7 m/s, h = 3.5 Dmax, fed for
     0.12 s on a slice four grains wide: the DEM's v within 5 % and h within 10 %, by the video
-    rules on the DEM tracks."""
+    rules on the DEM tracks. The grains start five times softer than the default (E = 1e7 Pa;
+    one grain hitting a wall would overlap it by max_overlap only at 3.8 m/s), and the front
+    jammed at the dam overlaps past it: the replicate reruns once at STIFFEN_FACTOR x E (the
+    default 5e7 Pa) and says so."""
+    from pipeline.replicate.replica import STIFFEN_FACTOR
+
     m = manifest(inclination_deg=28.0, width_m=0.2, barrier_x_m=0.6,
                  dem={"approach": "inflow", "width_m": 0.04, "feed_s": 0.12, "duration_s": 0.35,
-                      "time_step_fraction": 0.04, "replicas": 1})
+                      "time_step_fraction": 0.04, "replicas": 1, "youngs_modulus_pa": 1e7})
     config = dem_config(m)
     target = inflow.ApproachFlow(1.7, 0.035, 1590.0)
     result = replicate({"run_id": "T1", "manifest": m, "config": config.to_dict(), "approach": target.to_dict()})
+    assert "dem_stiffened" in result["flags"]
+    assert result["config"]["youngs_modulus_pa"] == pytest.approx(1e7 * STIFFEN_FACTOR)
+    assert result["max_overlap"] < 0.25
     _, reduced = reduce_replicate(m, result)
     match = verdict.approach_match(target.to_dict(), reduced.values)
     assert match["ok"], match
