@@ -390,3 +390,84 @@ def test_a_campaign_without_video_has_no_video_table_but_the_same_pulse(tmp_path
     assert "[video]" not in (tmp_path / "bare" / RUNS[0] / "run.toml").read_text("utf-8")
     assert sorted(p.name for p in (tmp_path / "bare" / RUNS[0]).iterdir()) == sorted(
         p.name for p in (root / RUNS[0]).iterdir() if p.name != "side.avi")
+
+
+# --------------------------------------------------------------------------------------------
+# Footage cases: gradual bores, surge heads, deceleration, shake, low contrast
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_surge_head_adds_to_the_station_record_and_h_is_its_exact_maximum():
+    plain, headed = sv.footage_case(11), sv.footage_case(11, ("surge_head",))
+    flow = headed.renderer.flow
+    t = np.linspace(plain.truth["passage_s"] - 0.05, plain.truth["shock_arrival_s"] + 0.3, 20001)
+    # without a head the station's record is the 1-D truth exactly
+    assert np.array_equal(sv.station_depth(t, plain.renderer.flow), sg.approach_depth(t, plain.renderer.flow.depth))
+    assert np.array_equal(sv.track_truth(flow, t)["depth_at_station_m"], sv.station_depth(t, flow))
+    assert np.allclose(sv.station_depth(t, flow), sv.flow_height(sv.FOOTAGE_STATION_X_M, t, flow), rtol=0, atol=1e-15)
+    approach = (t >= headed.truth["passage_s"]) & (t <= headed.truth["shock_arrival_s"])
+    record = sv.station_depth(t[approach], flow)
+    assert headed.truth["depth_m"] == pytest.approx(record.max(), rel=1e-5)
+    # the head passes first and is deeper than the body that follows it by a third or more
+    head_end = headed.truth["passage_s"] + 2 * flow.head_s
+    body = record[t[approach] > head_end]
+    assert record.argmax() < np.searchsorted(t[approach], head_end) and record.max() > 1.3 * np.median(body)
+    assert headed.truth["velocity_m_s"] == plain.truth["velocity_m_s"] and headed.truth["runup_m"] == plain.truth["runup_m"]
+
+
+def test_a_gradual_bore_rises_over_tens_of_frames():
+    case = sv.footage_case(12, ("gradual_bore",))
+    depth, fps = case.renderer.flow.depth, case.camera.fps_nominal
+    assert depth.shock_rise_s * fps >= 20
+    t = sv.frame_times(case.camera)
+    record = sv.station_depth(t, case.renderer.flow)
+    rising = (record > 1.05 * record[t < depth.shock_arrival_s][-1]) & (record < 0.95 * depth.shock_depth_m) \
+        & (t > depth.shock_arrival_s)
+    assert rising.sum() >= 15  # frames caught on the rise
+    assert sv.footage_case(12).renderer.flow.depth.shock_rise_s * fps < 5
+
+
+def test_a_decelerating_front_slows_by_a_third_over_the_view():
+    case = sv.footage_case(13, ("decelerating",))
+    front = case.renderer.flow.front
+    entering = sg.front_velocity(np.array([sg.passage_time(1.8, front)]), front)[0]
+    assert entering > 1.2 * front.velocity_m_s and case.truth["velocity_m_s"] == front.velocity_m_s
+
+
+def test_shake_moves_the_whole_image_by_the_camera_shift():
+    still, shaken = sv.footage_case(14), sv.footage_case(14, ("shake",))
+    camera = shaken.camera
+    assert camera.shake_px != (0.0, 0.0) and still.camera.shake_px == (0.0, 0.0)
+    times = sv.frame_times(camera)
+    du, dv = sv.camera_shift(times, camera)
+    assert du[0] == 0.0 and dv[0] == 0.0 and np.hypot(du, dv).max() > 1.0
+    for k in (0, camera.n_frames // 2, camera.n_frames - 1):
+        a = still.renderer.render(k, noise=False).astype(np.float32)
+        b = shaken.renderer.render(k, noise=False).astype(np.float32)
+        (su, sv_), _ = cv2.phaseCorrelate(a, b)
+        assert su == pytest.approx(du[k], abs=0.1) and sv_ == pytest.approx(dv[k], abs=0.1)
+
+
+def test_low_contrast_footage_is_dim_and_its_flow_barely_darker():
+    plain, dim = sv.footage_case(15), sv.footage_case(15, ("low_contrast",))
+
+    def contrast(case):
+        renderer, flow = case.renderer, case.renderer.flow
+        k = int(np.searchsorted(renderer.times, flow.front.arrival_time_s - 0.02))
+        state = renderer.material_state(float(renderer.times[k]))
+        window, covered = state[0], state[1]["coverage"] > 0.99
+        change = renderer.render(0, noise=False)[window] - renderer.render(k, noise=False)[window]
+        return float(np.median(change[covered])), float(np.median(renderer.render(0, noise=False)))
+
+    (c_plain, level_plain), (c_dim, level_dim) = contrast(plain), contrast(dim)
+    assert c_plain > 80 and c_dim < 25 and level_dim < 0.6 * level_plain
+
+
+def test_footage_cases_vary_frame_size_rate_and_flow():
+    cases = [sv.footage_case(seed) for seed in range(30, 42)]
+    assert len({(c.camera.width_px, c.camera.height_px) for c in cases}) >= 2
+    assert len({c.camera.fps_nominal for c in cases}) >= 2
+    assert len({round(c.truth["velocity_m_s"], 3) for c in cases}) == len(cases)
+    assert all(c.camera.n_frames < 500 for c in cases)
+    with pytest.raises(ValueError, match="unknown footage features"):
+        sv.footage_case(1, ("fog",))

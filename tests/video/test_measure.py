@@ -92,3 +92,71 @@ def test_without_led_the_clock_is_unsynced():
     k = np.arange(100)
     clock = video_clock(None, k / 200.0, None, None)
     assert clock.flags == ["clock_unsynced"] and clock.to_daq(1.0) == 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# the reflected shock as a change point; absurd frame times
+# --------------------------------------------------------------------------------------------
+
+
+def _station(t, parts):
+    """A station record from (start, end, depth at end) ramps on a zero record."""
+    depth = np.zeros_like(t)
+    for start, end, level in parts:
+        lo = np.interp(start, t, depth)
+        inside = t >= start
+        depth[inside] = lo + (level - lo) * np.clip((t[inside] - start) / max(end - start, 1e-9), 0, 1)
+    return depth
+
+
+@pytest.mark.parametrize("rise_s", [0.01, 0.15, 0.4])
+def test_a_bore_rising_over_many_frames_is_found_at_its_foot(rise_s):
+    """The approach (0.035 m) is followed by a bore to 0.07 m rising over 2 to 80 frames; h is
+    the approach depth, not the record's maximum (as when the bore went unseen)."""
+    t, x, _, face = _tracks()
+    depth = _station(t, [(0.91, 0.93, 0.035), (1.12, 1.12 + rise_s, 0.07)])
+    m = measure(t, x, depth, face, x_barrier=X_B, cell_m=CELL)
+    assert "no_shock_detected" not in m.flags
+    assert m.shock_arrival_s == pytest.approx(1.12, abs=0.02 + 0.1 * rise_s)
+    assert m.depth_m == pytest.approx(0.035, rel=0.01)
+
+
+def test_a_head_deeper_than_the_body_does_not_hide_the_bore():
+    """A head of 0.05 m passes before the impact, the body runs at 0.035 m; the bore lifts the
+    body to 0.052 m, not 10 % above the head: it is found, and h is the head's depth."""
+    t, x, _, face = _tracks()
+    depth = _station(t, [(0.91, 0.92, 0.05), (0.95, 0.97, 0.035), (1.12, 1.17, 0.052)])
+    m = measure(t, x, depth, face, x_barrier=X_B, cell_m=CELL)
+    assert "no_shock_detected" not in m.flags
+    assert m.shock_arrival_s == pytest.approx(1.12, abs=0.02)
+    assert m.depth_m == pytest.approx(0.05, rel=0.01)
+
+
+def test_noise_and_a_burst_are_not_a_shock():
+    """A noisy approach (1 mm scatter) with a 3-frame burst of +30 % after impact and no bore."""
+    t, x, _, face = _tracks()
+    rng = np.random.default_rng(4)
+    depth = _station(t, [(0.91, 0.93, 0.035)]) + rng.normal(0.0, 0.001, t.size) * (t > 0.91)
+    burst = (t > 1.2) & (t < 1.2 + 3 / 200.0)
+    depth[burst] *= 1.3
+    m = measure(t, x, depth, face, x_barrier=X_B, cell_m=CELL)
+    assert "no_shock_detected" in m.flags
+    assert m.depth_m == pytest.approx(0.035, abs=0.002)
+
+
+def test_frame_times_no_fit_can_use_give_no_velocity_at_once():
+    """Frame times of fps = 1e-300 (huge) or non-finite: no velocity, no hang."""
+    t, x, depth, face = _tracks()
+    for times in (t * 1e300, np.where(t > 0, np.inf, 0.0)):
+        m = measure(times, x, depth, face, x_barrier=X_B, cell_m=CELL)
+        assert np.isnan(m.velocity_m_s) and "no_velocity" in m.flags
+
+
+@pytest.mark.parametrize("fps", [float("nan"), float("inf"), 1e-300, 0.0, -200.0, 2e7, "200", True, None])
+def test_the_frame_rate_must_be_a_finite_camera_rate(fps):
+    from pipeline.errors import InputError
+    from pipeline.video.analysis import _frame_rate
+
+    with pytest.raises(InputError, match="video.fps"):
+        _frame_rate(fps, "run/run.toml")
+    assert _frame_rate(200, "run/run.toml") == 200.0
