@@ -2,15 +2,18 @@
 
 Each case is (seed, mutator, case seed). Cases run in worker processes (forked, so the
 readers are imported once) that each hold a memory limit (``RLIMIT_AS``: the worker's size
-after warming up on the seeds plus :data:`MEMORY_LIMIT_BYTES`); the parent gives every case
-:data:`TIME_LIMIT_S` and kills and replaces a worker that overruns it or dies. Outcomes:
+at start plus :data:`MEMORY_LIMIT_BYTES`) and give every case :data:`TIME_LIMIT_S` of CPU
+time (``RLIMIT_CPU``, reset before each case: the kernel ends a worker that spins past it).
+CPU time, not wall time, because the machine may be shared: a niced worker on a busy machine
+gets little of it. The parent also gives every case :data:`WALL_LIMIT_S` of wall time (a case
+blocked without spinning), and replaces a worker that overruns or dies. Outcomes:
 
 ``ok``           the target returned and its result met the invariants (and, after a
                  preserving mutation, equals the seed's read);
 ``input_error``  a clean :class:`~pipeline.errors.InputError`;
 ``invalid``      a read that broke an invariant, or a preserving mutation read differently;
 ``crash``        any other exception, or the worker died (signal);
-``hang``         over the time limit;
+``hang``         over the CPU or the wall-time limit;
 ``memory``       ``MemoryError`` under the memory limit.
 
 The last four are failures. :func:`run` returns the counts per target and outcome, and one
@@ -20,12 +23,14 @@ in its traceback), with the case's bytes to reproduce it.
 from __future__ import annotations
 
 import faulthandler
+import math
 import multiprocessing as mp
 import multiprocessing.connection
 import os
 import re
 import resource
 import shutil
+import signal
 import tempfile
 import time
 import traceback
@@ -42,8 +47,11 @@ from pipeline.errors import InputError
 
 OUTCOMES = ("ok", "input_error", "invalid", "crash", "hang", "memory")
 FAILURES = ("invalid", "crash", "hang", "memory")
-#: Wall time a case may take, s (a seed reads in milliseconds; the machine may be loaded).
-TIME_LIMIT_S = 10.0
+#: CPU time a case may take, s (a seed reads in milliseconds).
+TIME_LIMIT_S = 10
+#: Wall time a case may take, s: a backstop for a case blocked without using CPU, generous for
+#: a niced worker on a loaded machine.
+WALL_LIMIT_S = 600.0
 #: Address space a case may add to the warmed-up worker, bytes.
 MEMORY_LIMIT_BYTES = 1 << 30
 
@@ -115,10 +123,11 @@ def _mutators() -> dict:
 
 
 def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
-        time_limit_s: float = TIME_LIMIT_S, warm_up: bool = True, max_seconds: float | None = None,
-        progress=None) -> Report:
+        time_limit_s: int = TIME_LIMIT_S, wall_limit_s: float = WALL_LIMIT_S,
+        warm_up: bool = True, max_seconds: float | None = None, progress=None) -> Report:
     """Run ``cases`` on ``workers`` processes; see the module docstring. With ``max_seconds``
-    no case is started after that long (``Report.n_cases`` then counts those run).
+    no case is started after that long from the first (``Report.n_cases`` then counts the
+    cases run).
 
     With ``warm_up`` the seeds are first read here, in the parent: their reads anchor the
     preserving mutations, and the workers forked afterwards start with every reader imported.
@@ -127,13 +136,14 @@ def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
     start = time.monotonic()
     context = mp.get_context("fork")
     seed_reads = _seed_reads(seeds) if warm_up else {}
-    pool = [_Worker(context, seeds, seed_reads) for _ in range(max(1, workers))]
+    pool = [_Worker(context, seeds, seed_reads, time_limit_s) for _ in range(max(1, workers))]
+    fuzzing = time.monotonic()
     pending = list(reversed(cases))
     busy: dict[int, tuple[Case, float]] = {}
     done = 0
     try:
         while pending or busy:
-            if max_seconds is not None and time.monotonic() - start > max_seconds:
+            if max_seconds is not None and time.monotonic() - fuzzing > max_seconds:
                 pending.clear()
             for k, worker in enumerate(pool):
                 if k not in busy and pending:
@@ -150,12 +160,14 @@ def run(seeds: list[Seed], cases: list[Case], *, workers: int = 2,
                         outcome, site, message = worker.conn.recv()
                     except (EOFError, OSError):
                         code = worker.stop()
-                        outcome, site, message = "crash", f"worker died (exit code {code})", ""
-                        pool[k] = _Worker(context, seeds, seed_reads)
-                elif now - began > time_limit_s:
+                        outcome, site, message = ("hang", f"over {time_limit_s} s of CPU", "") if (
+                            code == -signal.SIGXCPU) else (
+                            "crash", f"worker died (exit code {code})", "")
+                        pool[k] = _Worker(context, seeds, seed_reads, time_limit_s)
+                elif now - began > wall_limit_s:
                     worker.stop()
-                    pool[k] = _Worker(context, seeds, seed_reads)
-                    outcome, site, message = "hang", f"over {time_limit_s:g} s", ""
+                    pool[k] = _Worker(context, seeds, seed_reads, time_limit_s)
+                    outcome, site, message = "hang", f"over {wall_limit_s:g} s of wall time", ""
                 else:
                     continue
                 del busy[k]
@@ -183,10 +195,10 @@ def _record(report: Report, seeds: list[Seed], case: Case, outcome: str, site: s
 
 
 class _Worker:
-    def __init__(self, context, seeds: list[Seed], seed_reads: dict):
+    def __init__(self, context, seeds: list[Seed], seed_reads: dict, cpu_limit_s: int):
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_serve, args=(child, seeds, seed_reads),
-                                       daemon=True)
+        self.process = context.Process(target=_serve, args=(child, seeds, seed_reads,
+                                                            cpu_limit_s), daemon=True)
         self.process.start()
         child.close()
 
@@ -204,14 +216,16 @@ class _Worker:
         return self.process.exitcode
 
 
-def _serve(conn, seeds: list[Seed], seed_reads: dict) -> None:
-    """A worker: set the memory limit, then run cases until the pipe closes."""
+def _serve(conn, seeds: list[Seed], seed_reads: dict, cpu_limit_s: int) -> None:
+    """A worker: set the memory limit, then run cases, each under the CPU limit, until the
+    pipe closes."""
     # the native libraries (libpng, libtiff, FFmpeg, OpenCV) print their complaints straight
     # to file descriptor 2: silenced here, the outcome says what happened
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 2)
     os.close(devnull)
     faulthandler.disable()  # a native crash is an outcome here, not a dump on the terminal
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # nor a core file
     workdir = Path(tempfile.mkdtemp(prefix="fuzz-"))
     try:
         _limit_memory()
@@ -220,6 +234,9 @@ def _serve(conn, seeds: list[Seed], seed_reads: dict) -> None:
                 case = conn.recv()
             except EOFError:
                 return
+            usage = resource.getrusage(resource.RUSAGE_SELF)
+            used = math.ceil(usage.ru_utime + usage.ru_stime)
+            resource.setrlimit(resource.RLIMIT_CPU, (used + cpu_limit_s, resource.RLIM_INFINITY))
             conn.send(run_case(seeds, case, workdir, seed_reads))
     finally:
         shutil.rmtree(workdir, ignore_errors=True)

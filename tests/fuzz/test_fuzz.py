@@ -73,9 +73,12 @@ def _probe(data: bytes, workdir: Path, options: dict):
         return {}["missing"]
     if what == "memory":
         return np.ones(1 << 40)  # 8 TiB, over the worker's limit
-    if what == "hang":
+    if what == "spin":
         while True:
             pass
+    if what == "block":
+        import time
+        time.sleep(3600)
     if what == "die":
         import os
         import signal
@@ -86,15 +89,21 @@ def _probe(data: bytes, workdir: Path, options: dict):
 def test_the_harness_classifies_every_outcome(monkeypatch):
     monkeypatch.setitem(targets.TARGETS, "probe", _probe)
     monkeypatch.setitem(mutators.FOR_TARGET, "probe", [mutators.identity])
-    kinds = ["ok", "input_error", "invalid", "crash", "memory", "hang", "die"]
+    kinds = ["ok", "input_error", "invalid", "crash", "memory", "spin", "block", "die"]
     probe_seeds = [Seed("probe", kind, kind.encode()) for kind in kinds]
     cases = [Case(k, "identity", 0) for k in range(len(kinds))]
-    report = harness.run(probe_seeds, cases, workers=2, time_limit_s=2.0, warm_up=False)
+    report = harness.run(probe_seeds, cases, workers=2, time_limit_s=1, wall_limit_s=5.0,
+                         warm_up=False)
     assert dict(report.counts) == {("probe", "ok"): 1, ("probe", "input_error"): 1,
                                    ("probe", "invalid"): 1, ("probe", "crash"): 2,
-                                   ("probe", "memory"): 1, ("probe", "hang"): 1}
+                                   ("probe", "memory"): 1, ("probe", "hang"): 2}
     sites = {f.outcome: f.site for f in report.failures.values() if f.outcome != "crash"}
     assert sites["memory"].startswith("MemoryError")
+    hangs = sorted(f.site for f in report.failures.values() if f.outcome == "hang")
+    # the spinning probe meets the CPU limit, unless a loaded machine lets the wall limit
+    # come first; the blocked one uses no CPU and meets the wall limit
+    assert hangs[-1] == "over 5 s of wall time"
+    assert hangs[0] in ("over 1 s of CPU", "over 5 s of wall time")
     crashes = sorted(f.site for f in report.failures.values() if f.outcome == "crash")
     assert crashes[0].startswith("KeyError at test_fuzz.py")
     assert crashes[1] == "worker died (exit code -11)"
