@@ -55,7 +55,6 @@ def register(subparsers) -> argparse.ArgumentParser:
 def cmd_report(args) -> int:
     """Handler of ``pipeline report`` (returns the exit code)."""
     from pipeline.errors import isolated
-    from pipeline.report import build_report
     from pipeline.store import check_writable, remove_stale_temporaries
 
     out = Path(args.out)
@@ -63,8 +62,10 @@ def cmd_report(args) -> int:
         print(f"pipeline report: nothing to report in {out}: no runs/ folder and no results.csv "
               "(run `pipeline ingest` and `pipeline reduce` first)", file=sys.stderr)
         return EXIT_RUN_FAILED
-    check_writable(out, ("report",))
+    check_writable(out, ("report",))  # before the report's imports: a usage error says so at once
     remove_stale_temporaries(out / "report")  # of a killed earlier build
+    from pipeline.report import build_report
+
     result, error = isolated(lambda: build_report(
         out, campaign_dir=args.campaign, alpha_u=args.alpha_u,
         progress=lambda title: print(f"report: {title}", file=sys.stderr, flush=True)),

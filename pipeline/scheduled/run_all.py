@@ -165,6 +165,11 @@ def run_campaign(
     ------
     LockHeld
         Another ``pipeline run`` still holds the lock after ``wait_s`` seconds (logged too).
+    UsageError
+        ``campaign`` holds no run folder or is a run folder, or ``out`` cannot be written
+        (raised before anything is written).
+    KeyboardInterrupt
+        Ctrl-C: logged as ``run interrupted``, the lock released.
     """
     start = time.perf_counter()
     campaign, out = Path(campaign), Path(out)
@@ -179,14 +184,15 @@ def run_campaign(
         who = holder.text() if holder else "another process"
         notify(log.event("lock", "-", "waiting", f"up to {wait_s:g} s for {who}").split("\t")[-1])
 
-    try:
-        lock.acquire(wait_s, on_wait=waiting)
-    except LockHeld as exc:
-        log.event("lock", "-", "busy", str(exc))
-        raise
-    summary = RunSummary(invocation, stale=lock.stale)
+    summary = RunSummary(invocation)
     with active(log):  # what the stages record on their own carries this invocation's id
-        try:
+        try:  # the lock is released however this ends (a clean release empties its file)
+            try:
+                lock.acquire(wait_s, on_wait=waiting)
+            except LockHeld as exc:
+                log.event("lock", "-", "busy", str(exc))
+                raise
+            summary.stale = lock.stale
             if lock.stale is not None:
                 notify(log.event("lock", "-", "taken-over", _stale_text(lock.stale)).split("\t")[-1])
             log.event("run", "-", "start", f"campaign {campaign.resolve()} out {out.resolve()} runs "

@@ -187,3 +187,13 @@ def test_no_campaign_is_a_usage_error_before_anything_is_written(tmp_path, capsy
     assert err.startswith("pipeline run: ") and err.count("\n") == 1
     assert ("holds no run folders" if where == "empty" else "is a run folder") in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_summary_never_says_nothing_to_do_when_runs_failed(tmp_path):
+    campaign = tmp_path / "c"
+    (campaign / "BAD").mkdir(parents=True)
+    (campaign / "BAD" / "run.toml").write_text("schema = 'flume-run/1'\nrun_id = [broken\n")
+    first = run_campaign(campaign, tmp_path / "out", report=False)
+    again = run_campaign(campaign, tmp_path / "out", report=False)
+    for result in (first, again):  # nothing was written, but this is no "nothing to do"
+        assert result.text() == "0 runs redone, 0 unchanged; 1 run failed: BAD; exit 1"
