@@ -401,3 +401,40 @@ def test_daqmx_scales_npTDMS_cannot_apply_are_an_error_naming_the_channel(extern
         read(path)
     assert info.value.field.startswith("Layer Data/")
     assert "npTDMS cannot give the channel's values" in info.value.message
+
+
+_ODD_VALUES = [1e-3, 2.5e-4, 0.0, -1e-3, float("nan"), float("inf"), 1e-300, 1e300, 7,
+               np.int32(2), np.uint64(2**64 - 1), np.float32(1e-3), True, "0.001", "",
+               np.datetime64("2026-03-14T10:22:00", "us"), np.datetime64("1904-01-01", "us"),
+               np.datetime64("2300-01-01", "us")]
+
+
+_GOOD_VALUES = {"wf_increment": 1e-3, "wf_start_offset": -0.25,
+                "wf_start_time": np.datetime64("2026-03-14T10:22:00", "us")}
+
+
+def test_random_property_types_give_a_clean_error_or_the_written_values(tmp_path):
+    """Files npTDMS writes with waveform properties of random types and values: each is either
+    refused naming the channel's property, or read with exactly the values and time base
+    written."""
+    rng = np.random.default_rng(5)
+    outcomes = {"read": 0, "refused": 0}
+    for k in range(80):
+        properties = {key: _ODD_VALUES[int(rng.integers(len(_ODD_VALUES)))]
+                      if rng.random() < 0.3 else good
+                      for key, good in _GOOD_VALUES.items() if rng.random() < 0.9}
+        values = rng.normal(size=int(rng.integers(1, 20)))
+        path = tmp_path / f"random{k}.tdms"
+        with nptdms.TdmsWriter(path) as writer:
+            writer.write_segment([nptdms.ChannelObject("G", "a", values, properties=properties)])
+        try:
+            channel = read(path).channels["G/a"]
+        except InputError as error:
+            outcomes["refused"] += 1
+            assert error.field.startswith("G/a.wf_") and error.file == str(path)
+            continue
+        outcomes["read"] += 1
+        np.testing.assert_array_equal(channel.values, values)
+        assert channel.dt_s == float(properties["wf_increment"]) > 0
+        assert channel.t0_s == float(properties.get("wf_start_offset", 0.0))
+    assert outcomes["read"] >= 20 and outcomes["refused"] >= 20, outcomes
