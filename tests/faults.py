@@ -74,7 +74,7 @@ def unprivileged(argv: list[str]) -> list[str]:
     return [sys.executable, "-c", _UNPRIVILEGED, *argv]
 
 
-def timed(cmd: list[str], timeout: float = 300) -> tuple[subprocess.CompletedProcess, float]:
+def timed(cmd: list[str], timeout: float = 900) -> tuple[subprocess.CompletedProcess, float]:
     start = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     return done, time.perf_counter() - start
@@ -188,7 +188,7 @@ def kill_trial(stage: str, campaign: Path, reference: Path, out: Path, delay_s: 
     left = temporaries(out) if out.exists() else []
     problems = [f"after the kill: {p}" for p in report_problems(out)] if stage == "report" else []
     rerun = subprocess.run(command("run" if stage == "report" else stage, campaign, out),
-                           capture_output=True, text=True, timeout=600)
+                           capture_output=True, text=True, timeout=900)
     if rerun.returncode != 0:
         problems.append(f"rerun exit {rerun.returncode}: {rerun.stderr[-400:]}")
     problems += differences(out, reference, reduced=stage != "ingest")

@@ -164,13 +164,19 @@ def test_two_processes_on_one_out(tmp_path):
     assert busy.returncode == 3, busy.stderr
     assert f"pid {holder.pid}" in busy.stderr and "invocation other" in busy.stderr
     waiting = subprocess.Popen(command("run", campaign, out, "--wait", "300"), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+                               stderr=subprocess.PIPE, text=True,  # Ctrl-C as on a terminal:
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert _until(lambda: "\tlock\t-\twaiting\t" in _log(out)), "the second run did not wait"
     assert waiting.poll() is None and not (out / "runs").exists()  # nothing done while waiting
     holder.communicate("release\n", timeout=60)
     assert _until(lambda: getattr(read_holder(out / LOCK_NAME), "pid", None) == waiting.pid), "lock not taken"
     waiting.send_signal(signal.SIGINT)  # it holds OUT now: that is all this test needs of it
-    _, err = waiting.communicate(timeout=300)
+    try:
+        _, err = waiting.communicate(timeout=300)
+    except subprocess.TimeoutExpired:  # it did not end: do not leave it running
+        waiting.kill()
+        waiting.wait()
+        raise
     assert waiting.returncode == 130, err
     assert read_holder(out / LOCK_NAME) is None  # released on the way out
 
