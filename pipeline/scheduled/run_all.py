@@ -197,7 +197,8 @@ def run_campaign(
                 notify(log.event("lock", "-", "taken-over", _stale_text(lock.stale)).split("\t")[-1])
             log.event("run", "-", "start", f"campaign {campaign.resolve()} out {out.resolve()} runs "
                       f"{' '.join(only) if only else 'all'}{' force' if force else ''} version {__version__}")
-            removed = [p for d in (out, out / "report") if d.is_dir() for p in remove_stale_temporaries(d)]
+            removed = [p for d in (out, out / "report", out / LOG_DIR) if d.is_dir()
+                       for p in remove_stale_temporaries(d)]
             if removed:
                 log.event("run", "-", "cleanup", f"removed {len(removed)} temporaries of killed writers: "
                           + ", ".join(p.name for p in removed))
