@@ -33,7 +33,7 @@ from pipeline.store import (
 
 #: bumped when what ingest writes changes (its options, or a rule such as the video's depth
 #: rule); part of the fingerprint
-INGEST_OPTIONS_VERSION = 2
+INGEST_OPTIONS_VERSION = 3
 #: the name of a run's video among its sources
 VIDEO_SOURCE = "video"
 

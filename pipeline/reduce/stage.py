@@ -46,7 +46,7 @@ from pipeline.reduce.results import (
 from pipeline.store import check_writable, read_run, read_run_header, remove_stale_temporaries
 
 #: Bump when the reduction's rules change, so every run is redone.
-REDUCE_VERSION = 1
+REDUCE_VERSION = 2
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 

@@ -57,7 +57,7 @@ from pipeline.replicate.store import dem_fingerprint_of, read_dem, write_dem
 from pipeline.store import read_run_header, read_tracks, remove_stale_temporaries
 
 #: Bump when the replicate's rules change, so every run is redone.
-DEM_VERSION = 3
+DEM_VERSION = 4
 DEM_RESULTS_CSV = "dem_results.csv"
 COMPARISON_CSV = "comparison.csv"
 #: After the results columns of dem_results.csv: what the replicate was (from ``/dem``).
