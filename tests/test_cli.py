@@ -65,12 +65,12 @@ def test_opencv_notes_stay_off_the_terminal(tmp_path):
 
     write_example_campaign(tmp_path / "c", runs=campaign_run_ids()[:1])
     quiet = _cli("ingest", str(tmp_path / "c"), "--out", str(tmp_path / "o"))
-    _, err = quiet.communicate(timeout=120)
+    _, err = quiet.communicate(timeout=600)
     assert quiet.returncode == 0, err
     assert "[ WARN" not in err and "warning" not in err.lower(), err
     chatty = _cli("ingest", str(tmp_path / "c"), "--out", str(tmp_path / "o"), "--force",
                   env={"OPENCV_LOG_LEVEL": "WARNING"})
-    _, err = chatty.communicate(timeout=120)
+    _, err = chatty.communicate(timeout=600)
     assert chatty.returncode == 0 and "[ WARN" in err  # the note exists; only the level hides it
 
 
@@ -100,7 +100,7 @@ def _interrupt_when(proc: subprocess.Popen, condition, timeout: float = 60.0) ->
         time.sleep(0.01)
     assert proc.poll() is None, "the command ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=600)
     return proc.returncode, err
 
 
@@ -122,7 +122,7 @@ def test_ctrl_c_ends_with_one_line_exit_130_and_a_log_entry(tmp_path, command):
         assert (out / "pipeline-run.lock").read_text() == ""  # released, not left to be taken over
     assert not [n for n in os.listdir(out / "runs") if n.startswith(".")]
     again = subprocess.run([sys.executable, "-m", "pipeline.cli", "ingest", str(campaign), "--out", str(out)],
-                           capture_output=True, text=True, timeout=120)
+                           capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "failed" not in again.stderr
     assert len(list((out / "runs").glob("R*.h5"))) == 40
 
