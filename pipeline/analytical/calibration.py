@@ -149,7 +149,9 @@ def fit_alpha_u(froude, B, H_measured, k=1.0, density_ratio=1.0, fit_k=False, *,
     tq = stats.t.ppf(0.5 + confidence / 2.0, dof) if dof > 0 else np.nan
     at_bound = [name for name, x, lo, hi in zip(("alpha_u", "k"), sol.x, lower, upper, strict=False)
                 if np.isclose(x, lo, rtol=0, atol=1e-10) or np.isclose(x, hi, rtol=0, atol=1e-10)]
-    messages = [sol.message] + ([note] if note else []) + (
+    # the optimiser's own message only when it did not converge (status <= 0); on success it is
+    # a termination note ("`xtol` termination condition is satisfied") a user cannot act on
+    messages = ([sol.message] if sol.status <= 0 else []) + ([note] if note else []) + (
         [f"{', '.join(at_bound)} at its bound: the interval is not reliable"] if at_bound else [])
 
     a_opt, k_opt = params(sol.x)

@@ -52,6 +52,7 @@ def test_noisy_data_give_alpha_u_within_its_confidence_interval():
     assert fit.residuals.shape == (40,)
     assert np.allclose(fit.residuals, fit.H_model - H, atol=1e-12)
     assert fit.max_relative_deviation == pytest.approx(np.max(np.abs(fit.H_model - H) / H))
+    assert fit.message == ""  # a converged fit has nothing to say (no optimiser termination note)
 
 
 def test_confidence_intervals_cover_the_truth_about_95_percent_of_the_time():
