@@ -17,6 +17,7 @@ from pipeline.video.measure import VideoMeasurements, measure
 from pipeline.video.sync import VideoClock, video_clock
 from pipeline.video.track import Tracks, analyse
 
+
 #: Frame rates a camera can have, Hz: from a time-lapse's 1 to a high-speed camera's 10 MHz.
 FPS_RANGE_HZ = (1.0, 1.0e7)
 

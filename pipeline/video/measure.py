@@ -200,8 +200,7 @@ def _onset(t: np.ndarray, y: np.ndarray, offset: int) -> int:
     best, where = np.inf, offset
     for j in range(1, n - 1):
         tau = t - t[j]
-        with np.errstate(all="ignore"):
-            design = np.column_stack([np.ones(n), tau, np.maximum(tau, 0.0) ** 2])
+        design = np.column_stack([np.ones(n), tau, np.maximum(tau, 0.0) ** 2])
         if not np.isfinite(design).all():  # frame times no fit can use
             return offset
         coef, _, rank, _ = np.linalg.lstsq(design, y, rcond=None)

@@ -17,11 +17,9 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    wall), the difference's mean over 3 x 3 cells beyond ``K_SIGMA`` x that mean's own noise
    where the cell itself differs by ``K_LOW_SIGMA`` sigmas in the same direction (both noises
    measured on the background frames with each frame's gain divided out: the sensor's noise,
-   without the lamp's flicker, which the per-frame gain removes; correlated noise included):
-   the threshold adapts to the contrast, while a cell just outside a high-contrast edge, which the mean reaches but
-   the cell does not, stays background. In a shaken frame (registered on the markers,
-   :mod:`pipeline.video.track`) every threshold also holds the registration's uncertainty times
-   the background's slope, in quadrature. Then a morphological closing (gaps in the grain texture); in each
+   without the lamp's flicker, which the per-frame gain removes; correlated noise included): the threshold adapts
+   to the contrast, while a cell just outside a high-contrast edge, which the mean reaches but
+   the cell does not, stays background. Then a morphological closing (gaps in the grain texture); in each
    x column only the foreground that reaches down unbroken to the bed is kept: seen from the
    side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
 
@@ -130,11 +128,6 @@ class BackgroundModel:
         box_sigma = np.maximum(1.4826 * box_mad, SIGMA_FLOOR * grey_scale / LOW_CONTRAST_BOX)
         self.box_threshold = np.where(valid, K_SIGMA * box_sigma, np.inf).astype(np.float32)
         self.low_threshold = np.where(valid, K_LOW_SIGMA * sensor, np.inf).astype(np.float32)
-        # the background's slope per cell (and its 3 x 3 mean's): what a residual misregistration
-        # of a shaken frame turns into a difference at a static edge (bed line, plate, markers)
-        median32 = self.median.astype(np.float32)
-        self._slope = _slope(median32)
-        self._box_slope = _slope(cv2.blur(median32, box))
         self.median = self.median.astype(np.float32)
         # cells outside the frame never count: their threshold is infinite
         self.threshold = np.where(valid, K_SIGMA * self.sigma, np.inf).astype(np.float32)
@@ -164,27 +157,17 @@ class BackgroundModel:
             g = float(np.median(ratio[quiet]))
         return g
 
-    def foreground(self, rect: np.ndarray, registration_u_cells: float = 0.0) -> tuple[np.ndarray, float, float]:
+    def foreground(self, rect: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Bed material of a rectified frame: per column, the number of cells of material
         reaching down unbroken to the bed; the frame's illumination gain; and a quality in
-        [0, 1] (1 minus the share of foreground that is not bed material).
-
-        ``registration_u_cells``: the standard uncertainty of a shaken frame's registration;
-        each threshold then also holds that misregistration times the background's slope, in
-        quadrature (a static edge seen a fraction of a cell off is not material)."""
+        [0, 1] (1 minus the share of foreground that is not bed material)."""
         import cv2
 
         g = self.gain(rect)
         diff = rect - g * self.median
         mean = cv2.blur(diff, (LOW_CONTRAST_BOX, LOW_CONTRAST_BOX))
-        threshold, box_threshold, low_threshold = self.threshold, self.box_threshold, self.low_threshold
-        if registration_u_cells > 0:
-            shift = np.float32(registration_u_cells * g)
-            threshold = np.hypot(threshold, K_SIGMA * shift * self._slope)
-            box_threshold = np.hypot(box_threshold, K_SIGMA * shift * self._box_slope)
-            low_threshold = np.hypot(low_threshold, K_LOW_SIGMA * shift * self._slope)
-        low = (np.abs(mean) > box_threshold) & (diff * np.sign(mean) > low_threshold)
-        raw = ((np.abs(diff) > threshold) | low).view(np.uint8)
+        low = (np.abs(mean) > self.box_threshold) & (diff * np.sign(mean) > self.low_threshold)
+        raw = ((np.abs(diff) > self.threshold) | low).view(np.uint8)
         # closing fills the gaps of the grain texture; no opening: it would erase the thin jet
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
         if self._closing is None:
@@ -202,12 +185,6 @@ class BackgroundModel:
         total, kept = cv2.countNonZero(closed), int(rows.sum())
         reference = max(total, 0.01 * self._valid_count)
         return rows, g, float(1.0 - (total - kept) / reference)
-
-
-def _slope(image: np.ndarray) -> np.ndarray:
-    """Magnitude of an image's gradient, grey levels per cell (central differences)."""
-    gz, gx = np.gradient(image)
-    return np.hypot(gx, gz).astype(np.float32)
 
 
 def material_mask(rows: np.ndarray, n_rows: int) -> np.ndarray:

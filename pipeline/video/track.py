@@ -51,9 +51,6 @@ SHAKE_MIN_CURVATURE = 0.02
 SHAKE_DEADBAND_PX = 0.1
 #: A video whose scene moved by more than this is flagged ``camera_shake`` (registered), px.
 SHAKE_FLAG_PX = 0.5
-#: The registration's standard uncertainty, px (cells are at least a pixel): the largest error
-#: of the marker registration on the synthetic shaken footage was 0.3 px
-SHAKE_REGISTRATION_U_PX = 0.3
 
 
 class ShakeRegistration:
@@ -204,7 +201,7 @@ def analyse(
         else:
             pending = [(index, rect, led, shift)]
         for i, r, lv, (du, dv) in pending:
-            rows_of_material, gain, quality = model.foreground(r, SHAKE_REGISTRATION_U_PX if du or dv else 0.0)
+            rows_of_material, gain, quality = model.foreground(r)
             heights = column_heights(rows_of_material, step)
             front = _front(grid.x_m, heights, min_run, step)
             depth = float(np.median(surface_heights(r, gain * model.median, rows_of_material, step, station_columns)))

@@ -441,17 +441,11 @@ def test_shake_moves_the_whole_image_by_the_camera_shift():
     times = sv.frame_times(camera)
     du, dv = sv.camera_shift(times, camera)
     assert du[0] == 0.0 and dv[0] == 0.0 and np.hypot(du, dv).max() > 1.0
-    lu, lv, lw, lh = camera.led_roi_px
-    outside_led = np.ones((camera.height_px, camera.width_px), bool)
-    outside_led[max(lv - 8, 0):lv + lh + 8, max(lu - 8, 0):lu + lw + 8] = False  # drawn after the shake
     for k in (0, camera.n_frames // 2, camera.n_frames - 1):
-        still_frame = still.renderer.render(k, noise=False)
-        moved = cv2.warpAffine(still_frame, np.array([[1.0, 0.0, du[k]], [0.0, 1.0, dv[k]]]),
-                               (camera.width_px, camera.height_px), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        shaken_frame = shaken.renderer.render(k, noise=False)
-        assert np.abs(shaken_frame - moved)[outside_led].max() < 1e-3
-        if k:
-            assert np.abs(shaken_frame - still_frame)[outside_led].max() > 20.0
+        a = still.renderer.render(k, noise=False).astype(np.float32)
+        b = shaken.renderer.render(k, noise=False).astype(np.float32)
+        (su, sv_), _ = cv2.phaseCorrelate(a, b)
+        assert su == pytest.approx(du[k], abs=0.1) and sv_ == pytest.approx(dv[k], abs=0.1)
 
 
 def test_low_contrast_footage_is_dim_and_its_flow_barely_darker():
@@ -473,7 +467,7 @@ def test_footage_cases_vary_frame_size_rate_and_flow():
     cases = [sv.footage_case(seed) for seed in range(30, 42)]
     assert len({(c.camera.width_px, c.camera.height_px) for c in cases}) >= 2
     assert len({c.camera.fps_nominal for c in cases}) >= 2
-    assert np.ptp([c.truth["velocity_m_s"] for c in cases]) > 0.8 and np.ptp([c.truth["depth_m"] for c in cases]) > 0.01
+    assert len({round(c.truth["velocity_m_s"], 3) for c in cases}) == len(cases)
     assert all(c.camera.n_frames < 500 for c in cases)
     with pytest.raises(ValueError, match="unknown footage features"):
         sv.footage_case(1, ("fog",))

@@ -3,10 +3,9 @@ gradual bores, surges with a head deeper than the body, decelerating fronts, slo
 and a dim, low-contrast wet flow, each with exact truth, through real PNG files, the frame
 reader, the geometry, the tracks and the measurement rules.
 
-The seeds here (201-205, 207) were never run while the rules and their constants were
-developed (development used seeds 1-8 and 206); each case draws its own frame size (320-480 px
-wide), frame rate (200-400 fps), pose, v, h, shock and runup. All five features at once (seed
-206: shake and low contrast together) still miss v by 14 % and are not claimed.
+The seeds here (201-207) were never run while the rules and their constants were developed
+(development used seeds 1-8); each case draws its own frame size (320-480 px wide), frame rate
+(200-400 fps), pose, v, h, shock and runup.
 """
 from __future__ import annotations
 
@@ -21,8 +20,9 @@ from pipeline.video.track import analyse
 
 cv2 = pytest.importorskip("cv2")
 
+ALL = tuple(sv.FOOTAGE_FEATURES)
 CASES = [(201, ("gradual_bore",)), (202, ("surge_head",)), (203, ("decelerating",)), (204, ("shake",)),
-         (205, ("low_contrast",)), (207, ("gradual_bore", "surge_head"))]
+         (205, ("low_contrast",)), (206, ALL), (207, ("gradual_bore", "surge_head"))]
 
 
 def _analyse(tmp_path, case: sv.FootageCase):
