@@ -83,14 +83,6 @@ class FlowField:
         s, the reflected shock's upstream speed.
     face_blend_m : float, m
         L, over which the face height blends into the approach flow; L < x_b - x_s.
-    head_excess : float, -
-        A surge head deeper than the body: the surge is multiplied by
-        ``1 + head_excess (1 - S((t - t_p(x))/head_s))`` (the head's excess fades over
-        ``head_s`` behind the front); 0 (the default) leaves the station's record
-        :func:`signals.approach_depth` exactly; else the station's truth is
-        :func:`station_depth` and h is :func:`approach_truth`'s.
-    head_s : float, s
-        How long the head takes to pass a point.
     """
 
     front: sg.Front
@@ -99,8 +91,6 @@ class FlowField:
     station_x_m: float
     shock_speed_m_s: float
     face_blend_m: float = 0.04
-    head_excess: float = 0.0
-    head_s: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0.0 < self.face_blend_m < self.barrier_x_m - self.station_x_m:
@@ -139,10 +129,8 @@ def approach_height(x_m: np.ndarray, t: np.ndarray, flow: FlowField) -> np.ndarr
     x = np.asarray(x_m, dtype=float)
     t = np.asarray(t, dtype=float)
     depth = flow.depth
-    since = t - passage_times(x, flow.front)
-    surge = depth.depth_m * sg.unit_hump(since / depth.peak_delay_s) ** depth.surge_exponent
-    if flow.head_excess:
-        surge = surge * (1.0 + flow.head_excess * (1.0 - sg.smoothstep(since / flow.head_s)))
+    xi = (t - passage_times(x, flow.front)) / depth.peak_delay_s
+    surge = depth.depth_m * sg.unit_hump(xi) ** depth.surge_exponent
     jump = sg.smoothstep((t - shock_times(x, flow)) / depth.shock_rise_s)
     return surge + (_held_depth(t, depth) - surge) * jump
 
@@ -220,28 +208,6 @@ def material_displacement(x_m: np.ndarray, t: np.ndarray, flow: FlowField) -> np
     return _incoming_displacement(t_moving, flow.front)
 
 
-def station_depth(t: np.ndarray, flow: FlowField) -> np.ndarray:
-    """h(t) at the station, m: :func:`signals.approach_depth` for a surge without a head, and with
-    one the head's excess on top (:func:`approach_height` at x_s; w(x_s) = 0)."""
-    if not flow.head_excess:
-        return sg.approach_depth(t, flow.depth)
-    return approach_height(np.float64(flow.station_x_m), np.asarray(t, dtype=float), flow)
-
-
-def approach_truth(flow: FlowField) -> dict[str, float]:
-    """The exact v, h and runup of a flow field by the measurement's definitions (DESIGN.md
-    section 6, :mod:`pipeline.video.measure`): v the front's speed at impact, h the largest depth
-    at the station between the front's passage and the reflected shock's arrival (the head's,
-    when the head is deeper than the body), the runup the face height's maximum; with the times
-    of passage, impact, shock arrival at the station and runup, s."""
-    t_p = float(passage_times(np.array(flow.station_x_m), flow.front))
-    t_sh = float(shock_times(np.array(flow.station_x_m), flow))
-    _, h = sg.refined_max(lambda t: station_depth(t, flow), t_p, t_sh, n=20001)
-    return {"velocity_m_s": float(flow.front.velocity_m_s), "depth_m": float(h),
-            "runup_m": float(flow.face.runup_m), "passage_s": t_p, "impact_s": float(flow.front.arrival_time_s),
-            "shock_arrival_s": t_sh, "runup_time_s": float(flow.front.arrival_time_s + flow.face.runup_time_s)}
-
-
 def track_truth(flow: FlowField, t: np.ndarray) -> dict[str, np.ndarray]:
     """The video tracks' truth at DAQ times t (DESIGN.md section 5 tracks, section 6 definitions).
 
@@ -259,7 +225,7 @@ def track_truth(flow: FlowField, t: np.ndarray) -> dict[str, np.ndarray]:
     t = np.asarray(t, dtype=float)
     return {
         "front_x_m": sg.front_position(t, flow.front),
-        "depth_at_station_m": station_depth(t, flow),
+        "depth_at_station_m": sg.approach_depth(t, flow.depth),
         "face_height_m": sg.face_height(t, flow.face),
     }
 
@@ -347,12 +313,6 @@ class Camera:
         Slow relative drift of the lamp brightness (warming up).
     noise_dn : float, DN
         Standard deviation of the Gaussian sensor noise on the 8-bit scale.
-    shake_px : (float, float), px
-        Amplitude of a slow camera shake along u and v (a tripod on a vibrating floor, a
-        camera bumped by the operator): the whole image moves by :func:`camera_shift`; the
-        markers are given at the first frame's pose.
-    shake_period_s : float, s
-    shake_phase_rad : float, rad
     """
 
     width_px: int
@@ -370,9 +330,6 @@ class Camera:
     flicker_phase_rad: float = 0.0
     illumination_drift_per_s: float = 0.0
     noise_dn: float = 2.0
-    shake_px: tuple[float, float] = (0.0, 0.0)
-    shake_period_s: float = 1.0
-    shake_phase_rad: float = 0.0
 
     @property
     def fps_true(self) -> float:
@@ -418,21 +375,6 @@ def lamp_factor(t: np.ndarray, camera: Camera) -> np.ndarray:
     averaging = np.sinc(camera.flicker_hz * camera.exposure_s)  # numpy's sinc is sin(pi x)/(pi x)
     flicker = 1.0 + camera.flicker_amplitude * averaging * np.cos(omega * t + camera.flicker_phase_rad)
     return flicker * (1.0 + camera.illumination_drift_per_s * (t - camera.t0_s))
-
-
-def camera_shift(t: np.ndarray, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
-    """The image's shift at DAQ times t from its pose in the first frame, px: two incommensurate
-    slow sways ``a_u sin(2 pi t/T + phi)`` along u and ``a_v sin(2 pi 0.7 t/T + phi + 1)`` along
-    v, less their values at ``t0``; the markers are given at the first frame's pose, as a lab
-    picks them on it."""
-    t = np.asarray(t, dtype=float)
-
-    def sway(when):
-        phase = 2.0 * np.pi * when / camera.shake_period_s + camera.shake_phase_rad
-        return camera.shake_px[0] * np.sin(phase), camera.shake_px[1] * np.sin(0.7 * phase + 1.0)
-
-    (u, v), (u0, v0) = sway(t), sway(np.float64(camera.t0_s))
-    return u - u0, v - v0
 
 
 def view_x_range_m(camera: Camera) -> tuple[float, float]:
@@ -678,11 +620,6 @@ class FrameRenderer:
             part = image[window]
             part += state["coverage"] * (grains - part)
         image *= np.float32(self._lamp[k])
-        if any(cam.shake_px):  # the whole scene moves in the image; bilinear, edges repeated
-            du, dv = camera_shift(self._times[k], cam)
-            shift = np.array([[1.0, 0.0, float(du)], [0.0, 1.0, float(dv)]])
-            image = cv2.warpAffine(image, shift, (cam.width_px, cam.height_px), flags=cv2.INTER_LINEAR,
-                                   borderMode=cv2.BORDER_REPLICATE)
         image[self._led_housing] = look.led_off_dn  # the LED is DC-driven: no lamp flicker
         image[self._led_light] = look.led_off_dn + (look.led_on_dn - look.led_off_dn) * self._led[k]
         if noise and cam.noise_dn > 0:
@@ -717,119 +654,3 @@ def _cover(distance: np.ndarray, size: np.ndarray) -> np.ndarray:
     """Share of a pixel inside an edge at a signed distance (positive inside) for a pixel of
     that size along the edge normal: a linear ramp over one pixel."""
     return np.clip(0.5 + distance / size, 0.0, 1.0)
-
-
-# --------------------------------------------------------------------------------------------
-# Footage cases: what real footage varies, with exact truth
-# --------------------------------------------------------------------------------------------
-
-#: The footage features :func:`footage_case` can add to a run's video.
-FOOTAGE_FEATURES = ("gradual_bore", "surge_head", "decelerating", "shake", "low_contrast")
-#: A wet flow filmed in a dim lab: a darker backdrop, material barely darker than it, faint grains.
-LOW_CONTRAST_LOOK = Look(backdrop_dn=105.0, structure_dn=55.0, bed_line_dn=30.0, plate_dn=40.0, marker_dn=50.0,
-                         material_dn=84.0, grain_contrast_dn=7.0, vignette=0.3)
-#: Frame sizes (width, height) and rates of the cases: small frames keep the tests fast.
-FOOTAGE_SIZES_PX = ((320, 136), (400, 168), (480, 200))
-FOOTAGE_FPS = (200.0, 250.0, 400.0)
-#: The cases' layout: the example campaign's (barrier face, depth station), m.
-FOOTAGE_BARRIER_X_M, FOOTAGE_STATION_X_M = 2.50, 2.30
-
-
-@dataclass(frozen=True)
-class FootageCase:
-    """A video with known v, h and runup (:func:`approach_truth`)."""
-
-    renderer: FrameRenderer
-    truth: dict[str, float]
-    features: tuple[str, ...]
-
-    @property
-    def camera(self) -> Camera:
-        return self.renderer.camera
-
-
-def footage_case(seed: int, features: tuple[str, ...] = ()) -> FootageCase:
-    """A side-view video of one surge on a seeded slope, with the given :data:`FOOTAGE_FEATURES`.
-
-    Every case draws its own frame size and rate, pose, v (1.6-3.2 m/s, as slopes of 15-30 deg
-    give), h (2.5-5 cm), the shock's speed and depth behind it, and the runup. The features:
-
-    * ``gradual_bore``: the reflected shock rises over 0.10-0.25 s (tens of frames) instead of
-      15 ms;
-    * ``surge_head``: a head 35-60 % deeper than the body, passing in 40-70 ms, on a body that
-      keeps its depth (a long, flat surge);
-    * ``decelerating``: a front slowing by 3-6 m/s^2 (by about a third over the view) instead of
-      0.3-1;
-    * ``shake``: the camera sways by 1-2.5 px with a period of 0.8-1.6 s;
-    * ``low_contrast``: :data:`LOW_CONTRAST_LOOK`, and the lamp 15-30 % dimmer.
-
-    The camera starts 20 frames before the front enters the view and stops after the runup and
-    after the shock has settled at the station.
-    """
-    unknown = set(features) - set(FOOTAGE_FEATURES)
-    if unknown:
-        raise ValueError(f"unknown footage features {sorted(unknown)}")
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 77]))
-    # every draw is made whatever the features, so a feature changes only itself: the same seed
-    # with and without it gives the same flow, camera and appearance otherwise
-    draw = {name: rng.uniform(lo, hi) for name, (lo, hi) in (
-        ("v", (1.6, 3.2)), ("d", (0.3, 1.0)), ("d_fast", (3.0, 6.0)), ("h", (0.025, 0.05)), ("h1", (1.8, 2.3)),
-        ("shock_speed", (0.6, 1.4)), ("rise", (0.10, 0.25)), ("runup", (2.0, 3.0)), ("runup_time", (0.12, 0.2)),
-        ("head_excess", (0.35, 0.6)), ("head_s", (0.04, 0.07)), ("shake_u", (1.0, 2.5)), ("shake_v", (1.0, 2.5)),
-        ("shake_period", (0.8, 1.6)), ("shake_phase", (0.0, 2.0 * np.pi)), ("dim", (0.7, 0.85)),
-        ("flicker", (0.02, 0.04)), ("flicker_phase", (0.0, 2.0 * np.pi)), ("drift", (-0.02, 0.02)),
-        ("peak_delay", (0.03, 0.05)))}
-    xb, xs = FOOTAGE_BARRIER_X_M, FOOTAGE_STATION_X_M
-    v = draw["v"]
-    d = draw["d_fast"] if "decelerating" in features else draw["d"]
-    front = sg.Front(xb, v, d)
-    t_a = front.arrival_time_s
-    h = draw["h"]
-    h1 = h * draw["h1"]
-    shock_speed = draw["shock_speed"]
-    t_p = float(sg.passage_time(xs, front))
-    t_sh = t_a + (xb - xs) / shock_speed
-    rise = draw["rise"] if "gradual_bore" in features else 0.015
-    head = "surge_head" in features
-    depth = sg.DepthHistory(
-        depth_m=h, front_passage_s=t_p,
-        # behind a head the body keeps its depth: a very blunt surge peaking at the shock
-        peak_delay_s=t_sh - t_p if head else min(draw["peak_delay"], 0.35 * (t_sh - t_p)),
-        surge_exponent=0.04 if head else 0.3,
-        shock_arrival_s=t_sh, shock_depth_m=h1, shock_rise_s=rise,
-        residual_depth_m=0.8 * h1, drain_start_s=t_sh + rise + 0.6, drain_time_s=0.6,
-    )
-    runup = h1 * draw["runup"]
-    runup_time = draw["runup_time"]
-    face = sg.FaceHeight(arrival_time_s=t_a, runup_m=runup, runup_time_s=runup_time,
-                         rise_exponent=sg.rise_exponent_for(h, 0.004, runup, runup_time),
-                         deposit_m=0.7 * runup, settle_time_s=0.4)
-    flow = FlowField(front, depth, face, xs, shock_speed,
-                     head_excess=draw["head_excess"] if head else 0.0, head_s=draw["head_s"])
-
-    width, height = FOOTAGE_SIZES_PX[rng.integers(len(FOOTAGE_SIZES_PX))]
-    fps = float(FOOTAGE_FPS[rng.integers(len(FOOTAGE_FPS))])
-    corners = np.array(NOMINAL_CORNERS_FRAC) * [width, height]
-    corners += rng.uniform(-1.0, 1.0, corners.shape) * [0.012 * width, 0.02 * height]
-    homography = homography_from_points(np.array(MARKERS_XZ_M[:4]), corners)
-    led = max(8, round(0.025 * width))
-    led_roi = (round(0.0125 * width), height - led - max(2, round(0.015 * height)), led, led)
-    camera = Camera(
-        width_px=int(width), height_px=int(height), homography=tuple(tuple(float(x) for x in row) for row in homography),
-        fps_nominal=fps, drift_ppm=0.0, t0_s=0.0, n_frames=1, exposure_s=1e-3, led_roi_px=led_roi,
-        trigger_high_s=(0.0, 1e3), flicker_amplitude=float(draw["flicker"]), flicker_phase_rad=float(draw["flicker_phase"]),
-        shake_px=(float(draw["shake_u"]), float(draw["shake_v"])) if "shake" in features else (0.0, 0.0),
-        shake_period_s=float(draw["shake_period"]), shake_phase_rad=float(draw["shake_phase"]),
-    )
-    x_lo, _ = view_x_range_m(camera)
-    t_start = float(sg.passage_time(max(x_lo - 0.02, 0.0), front)) - 20.0 / fps
-    t_end = max(t_sh + rise + 0.15, t_a + runup_time + 0.1)
-    camera = Camera(**{**camera.__dict__, "t0_s": t_start, "n_frames": int(np.ceil((t_end - t_start) * fps)) + 1,
-                       "illumination_drift_per_s": float(draw["drift"])})
-    look = LOW_CONTRAST_LOOK if "low_contrast" in features else Look()
-    if "low_contrast" in features:  # a dimmer lamp: every level scaled down
-        dim = float(draw["dim"])
-        look = Look(**{k: (val * dim if k.endswith("_dn") and not k.startswith("led") else val)
-                       for k, val in look.__dict__.items()})
-    renderer = FrameRenderer(flow, camera, look, barrier_height_m=0.30, seed=(seed, 78))
-    return FootageCase(renderer, approach_truth(flow), tuple(features))

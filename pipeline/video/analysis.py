@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import InputError, ManifestError
+from pipeline.errors import ManifestError
 from pipeline.manifest import Manifest
 from pipeline.run import Channel
 from pipeline.video.debug import OverlayWriter
@@ -16,20 +16,6 @@ from pipeline.video.geometry import BedGeometry
 from pipeline.video.measure import VideoMeasurements, measure
 from pipeline.video.sync import VideoClock, video_clock
 from pipeline.video.track import Tracks, analyse
-
-
-#: Frame rates a camera can have, Hz: from a time-lapse's 1 to a high-speed camera's 10 MHz.
-FPS_RANGE_HZ = (1.0, 1.0e7)
-
-
-def _frame_rate(value: Any, file: str) -> float:
-    """The manifest's ``video.fps`` as a finite frame rate within :data:`FPS_RANGE_HZ`."""
-    number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    fps = float(value) if number else float("nan")
-    lo, hi = FPS_RANGE_HZ
-    if not lo <= fps <= hi:  # NaN fails both comparisons
-        raise ManifestError(file, "video.fps", f"must be a frame rate from {lo:g} to {hi:g} Hz, got {value!r}")
-    return fps
 
 
 @dataclass
@@ -64,7 +50,6 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
         Naming the video file or the manifest field at fault.
     """
     video = manifest.data["video"]
-    fps = _frame_rate(video.get("fps"), manifest.display_path)
     shown = f"{manifest.run_dir.name}/{video['file']}"
     path = manifest.resolve(video["file"], "video.file")
     source = open_frames(path, file=shown)
@@ -84,16 +69,13 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
         debug_dir, geometry, x_station=x_station, x_barrier=x_barrier, z_top=z_top, every=debug_every)
     tracks: Tracks = analyse(
         source, geometry, x_view=x_view, z_top_m=z_top, x_barrier_m=x_barrier, x_station_m=x_station,
-        led_roi_px=sync.get("led_roi_px"), markers_px=[tuple(m["px"]) for m in video["markers"]],
-        file=shown, on_frame=overlay,
+        led_roi_px=sync.get("led_roi_px"), file=shown, on_frame=overlay,
     )
-    t_cam = tracks.index / fps
+    t_cam = tracks.index / float(video["fps"])
     trigger = channels.get(sync.get("trigger_sensor", ""))
     clock = video_clock(tracks.led, t_cam, None if trigger is None else trigger.t,
                         None if trigger is None else trigger.values)
     t = clock.to_daq(t_cam)
-    if not (np.isfinite(t).all() and np.all(np.diff(t) > 0)):  # the LED matched to absurd trigger times
-        raise InputError(shown, "video.sync", "the frame times on the DAQ clock are not finite and increasing")
     px_per_m = geometry.pixels_per_metre(x_station, 0.5 * z_top)
     measurements = measure(
         t, tracks.front_x_m, tracks.depth_station_m, tracks.face_height_m, x_barrier=x_barrier,
@@ -106,7 +88,7 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
     if tracks.led is not None:
         arrays["led"] = tracks.led
     info = {
-        "source": source.kind, "frames": int(len(t)), "fps": fps,
+        "source": source.kind, "frames": int(len(t)), "fps": float(video["fps"]),
         "frame_shape": list(source.shape), "cell_m": tracks.cell_m, "px_per_m_station": px_per_m,
         "reprojection_px": geometry.reprojection_px, "x_view_m": list(x_view), "z_top_m": z_top,
         "x_station_m": x_station, "x_barrier_m": x_barrier,

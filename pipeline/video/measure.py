@@ -10,25 +10,14 @@ Pure numerics on arrays (DESIGN.md section 6 definitions); times are DAQ seconds
   Frame-to-frame differences are never used. With fewer than ``MIN_FIT_FRAMES`` frames in the
   window v is not measured (flag ``no_velocity``).
 * **h**: the maximum of the (5-frame median filtered) depth at the station before the reflected
-  shock reaches it: the approach record from the front's passage to the shock's foot. For a
-  surge whose head is deeper than its body this is the head's depth: P_peak and F'_peak, which
-  alpha1 and alpha2 divide, are the loads of the frontal impact, which the head delivers, and
-  the paper's approach depth is the depth of the flow arriving at the barrier.
-* **Reflected shock** (a change point): nothing the barrier does can reach the station before
-  the impact, so the *approach level* is the median filtered depth over the last
-  ``LEVEL_WINDOW_S`` (50 ms) up to the impact (frames with material; at least 3). The shock
-  has arrived at the first record after the impact from which the depth stays above that
-  level by more than ``SHOCK_RISE`` (10 %) of it, ``SHOCK_SIGMAS`` (4) robust sigmas of the
-  record's frame-to-frame scatter and two cells, for ``SUSTAIN_S`` (40 ms, at least
-  ``SUSTAIN_FRAMES`` frames): a departure sustained over many frames, so an abrupt bore, a
-  bore rising over tens of frames and a slow backwater (as behind a slit dam) are all found,
-  and a noise burst or a passing grain is not. The level is the body's at impact, not the
-  largest depth seen before, so a head deeper than the body does not hide a shock that rises
-  from the body. Its arrival is the foot of that rise, the change point: the onset of the
-  least-squares fit of a line continued by a rising parabola (a smooth rise starts with no
-  extra slope) to the record from the impact to the departure. The line takes the body as it is (thinning, or still rising slowly behind
-  a head), so the foot of an abrupt bore, of one rising over tens of frames, and of a backwater
-  is found alike; the rise itself never counts as approach depth. Without such a departure (flag ``no_shock_detected``) h is the maximum over the record.
+  shock reaches it. The shock is the first record after impact that exceeds by ``SHOCK_RISE``
+  (10 %) either everything seen before (an abrupt bore) or the largest depth the station saw up
+  to the impact (a gradual backwater, as behind a slit dam, rises by less than 10 % from one
+  record to the next; nothing the barrier does can reach the station before the impact); its
+  arrival is the foot of that rise (followed back while the depth increases, and for a gradual
+  rise back to the last record within ``FOOT_RISE`` (2 %) of the pre-impact depth), so the rise
+  itself never counts as approach depth. Without such a rise (flag ``no_shock_detected``) h is
+  the maximum over the record.
 * **shock depth** h1: the largest filtered depth at the station after the shock arrived (the
   plateau behind the shock, which the momentum model predicts; DESIGN.md section 6).
 * **runup**: the maximum of the (3-frame median filtered) material height at the face.
@@ -48,15 +37,9 @@ from scipy.ndimage import median_filter
 FIT_FAR_M = 0.40
 FIT_NEAR_M = 0.02
 MIN_FIT_FRAMES = 6
-#: The reflected shock: a departure above the approach level by this fraction of it ...
 SHOCK_RISE = 0.10
-#: ... and by this many robust sigmas of the depth record's frame-to-frame scatter ...
-SHOCK_SIGMAS = 4.0
-#: ... held for this long, s, and at least SUSTAIN_FRAMES frames.
-SUSTAIN_S = 0.04
-SUSTAIN_FRAMES = 4
-#: The approach level: the median depth over this long up to the impact, s (at least 3 frames).
-LEVEL_WINDOW_S = 0.05
+#: The foot of a slow rise: the last record at most this much above the pre-impact depth.
+FOOT_RISE = 0.02
 
 
 @dataclass
@@ -91,10 +74,7 @@ def frontal_velocity(t: np.ndarray, x_front: np.ndarray, x_barrier: float, cell_
         return np.nan, np.nan, np.nan, (np.nan, np.nan), n
     tt, xx = t[ok], x_front[ok]
     t_ref = tt[-1]  # centre the time axis for a well-conditioned fit
-    with np.errstate(all="ignore"):
-        design = np.vander(tt - t_ref, 3)  # columns: tau^2, tau, 1
-    if not (np.isfinite(design).all() and np.ptp(tt) > 0):  # frame times no fit can use
-        return np.nan, np.nan, np.nan, (np.nan, np.nan), n
+    design = np.vander(tt - t_ref, 3)  # columns: tau^2, tau, 1
     coef, *_ = np.linalg.lstsq(design, xx, rcond=None)
     resid = xx - design @ coef
     sigma2 = max(float(resid @ resid) / max(n - 3, 1), cell_m**2 / 12.0)
@@ -135,7 +115,7 @@ def measure(t: np.ndarray, x_front: np.ndarray, depth_station: np.ndarray, face_
 
     depth = median_filter(np.nan_to_num(depth_station), size=5, mode="nearest")
     scatter = _robust_sigma(np.nan_to_num(depth_station) - depth)
-    k = _shock_foot(t, depth, impact, 2 * cell_m, scatter) if np.isfinite(impact) else None
+    k = _shock_foot(t, depth, impact, 2 * cell_m) if np.isfinite(impact) else None
     if k is not None:
         out.shock_arrival_s = float(t[k])
         out.depth_m = float(depth[: k + 1].max())
@@ -156,58 +136,25 @@ def measure(t: np.ndarray, x_front: np.ndarray, depth_station: np.ndarray, face_
     return out
 
 
-def _shock_foot(t: np.ndarray, depth: np.ndarray, impact: float, least_m: float, sigma: float) -> int | None:
-    """Index of the foot of the reflected shock at the station, or None (module docstring).
-
-    ``depth`` is the filtered record, ``least_m`` the smallest depth that counts as material and
-    ``sigma`` the robust frame-to-frame scatter of the raw record.
-    """
-    before = np.flatnonzero(t <= impact)
-    if not before.size or before[-1] == len(t) - 1:
+def _shock_foot(t: np.ndarray, depth: np.ndarray, impact: float, least_m: float) -> int | None:
+    """Index of the foot of the reflected shock at the station, or None (module docstring)."""
+    before = np.concatenate(([0.0], np.maximum.accumulate(depth)[:-1]))
+    after = t > impact
+    # an abrupt rise: above everything seen before
+    rise = np.flatnonzero(after & (depth > (1 + SHOCK_RISE) * before) & (before > least_m))
+    # a gradual one (a backwater): above the depth the station saw up to the impact
+    level = float(depth[t <= impact].max()) if np.any(t <= impact) else 0.0
+    slow = np.flatnonzero(after & (depth > (1 + SHOCK_RISE) * level)) if level > least_m else np.array([], int)
+    if not rise.size and not slow.size:
         return None
-    at_impact = int(before[-1])
-    dt = float(np.median(np.diff(t)))
-    recent = before[(t[before] >= impact - LEVEL_WINDOW_S) & (depth[before] > least_m)]
-    if recent.size < 3:  # a low frame rate: the last three frames with material
-        with_material = before[depth[before] > least_m]
-        recent = with_material[-3:]
-    level = float(np.median(depth[recent])) if recent.size else 0.0
-    threshold = level + max(SHOCK_RISE * level, SHOCK_SIGMAS * sigma, least_m)
-    sustain = max(SUSTAIN_FRAMES, int(np.ceil(SUSTAIN_S / dt))) if dt > 0 else SUSTAIN_FRAMES
-    above = depth > threshold
-    above[: at_impact + 1] = False
-    # frames from which the depth stays above the threshold for `sustain` frames (near the
-    # record's end: for every frame left, at least two)
-    n = len(t)
-    run = np.zeros(n + 1, dtype=int)
-    for i in range(n - 1, at_impact, -1):
-        run[i] = run[i + 1] + 1 if above[i] else 0
-    need = np.minimum(sustain, n - np.arange(n))
-    held = np.flatnonzero(above & (run[:-1] >= need) & (need >= 2))
-    if not held.size:
-        return None
-    found = int(held[0])
-    # where the depth left the approach level: the onset of the rise, from the impact to the
-    # departure (the rise's early part: later, a bore levels off to its plateau)
-    return _onset(t[at_impact:found + 1], depth[at_impact:found + 1], at_impact)
-
-
-def _onset(t: np.ndarray, y: np.ndarray, offset: int) -> int:
-    """Index (``offset`` + position) of the onset of the rise that ends y(t): the sample where a
-    line fitted up to it, continued by a rising parabola after it (a smooth rise starts with no
-    extra slope), misfits y least in squares; ``offset`` when y is too short to tell."""
-    n = len(t)
-    best, where = np.inf, offset
-    for j in range(1, n - 1):
-        tau = t - t[j]
-        design = np.column_stack([np.ones(n), tau, np.maximum(tau, 0.0) ** 2])
-        if not np.isfinite(design).all():  # frame times no fit can use
-            return offset
-        coef, _, rank, _ = np.linalg.lstsq(design, y, rcond=None)
-        misfit = float(np.sum((design @ coef - y) ** 2))
-        if rank == 3 and coef[2] > 0 and misfit < best:
-            best, where = misfit, offset + j
-    return where
+    found = int(min(rise[0] if rise.size else len(t), slow[0] if slow.size else len(t)))
+    k = found
+    while k > 0 and depth[k - 1] < depth[k]:  # back down the rise to its foot
+        k -= 1
+    if slow.size and found == slow[0]:  # a slow rise is noisy: its foot is where it left the level
+        below = np.flatnonzero(depth[:found] <= (1 + FOOT_RISE) * level)
+        k = min(k, int(below[-1])) if below.size else k
+    return k
 
 
 def _robust_sigma(residual: np.ndarray) -> float:

@@ -13,13 +13,7 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    cells that look like background (two passes), absorbs mains flicker and slow drifts of the
    lighting before differencing.
 4. **Foreground**: |frame - gain x background| > ``K_SIGMA`` x sigma (the material may be darker or
-   brighter than the wall), or, for material of low contrast (a wet flow barely darker than a dim
-   wall), the difference's mean over 3 x 3 cells beyond ``K_SIGMA`` x that mean's own noise
-   where the cell itself differs by ``K_LOW_SIGMA`` sigmas in the same direction (both noises
-   measured on the background frames with each frame's gain divided out: the sensor's noise,
-   without the lamp's flicker, which the per-frame gain removes; correlated noise included): the threshold adapts
-   to the contrast, while a cell just outside a high-contrast edge, which the mean reaches but
-   the cell does not, stays background. Then a morphological closing (gaps in the grain texture); in each
+   brighter than the wall), then a morphological closing (gaps in the grain texture); in each
    x column only the foreground that reaches down unbroken to the bed is kept: seen from the
    side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
 
@@ -36,10 +30,6 @@ from pipeline.video.geometry import BedGeometry
 
 #: a cell is foreground when it differs from the background by more than this many sigmas
 K_SIGMA = 5.0
-#: ... or its 3 x 3 mean by K_SIGMA of that mean's noise while it differs by this many sigmas itself
-K_LOW_SIGMA = 2.0
-#: cells of the local mean of the low-contrast test (a square)
-LOW_CONTRAST_BOX = 3
 #: sigma floor, grey levels (8-bit scale): a perfectly quiet camera still quantises
 SIGMA_FLOOR = 0.75
 #: cells over which the per-cell noise estimate is smoothed (a local median)
@@ -71,16 +61,10 @@ class BedGrid:
         valid = (u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1)
         return cls(x_m=x, z_m=z, step_m=step_m, map_u=u.astype(np.float32), map_v=v.astype(np.float32), valid=valid)
 
-    def rectify(self, frame: np.ndarray, shift_px: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-        """The frame resampled on the grid (bilinear), float32; ``shift_px`` (du, dv) is where the
-        scene has moved in this frame relative to the markers' pose (camera shake)."""
+    def rectify(self, frame: np.ndarray) -> np.ndarray:
+        """The frame resampled on the grid (bilinear), float32."""
         import cv2
 
-        if any(shift_px):
-            du, dv = (np.float32(a) for a in shift_px)
-            rect = cv2.remap(frame, self.map_u + du, self.map_v + dv, interpolation=cv2.INTER_LINEAR,
-                             borderMode=cv2.BORDER_REPLICATE)
-            return rect.astype(np.float32, copy=False)
         if self._fixed_maps is None:  # OpenCV's fixed-point maps remap about twice as fast
             self._fixed_maps = cv2.convertMaps(self.map_u, self.map_v, cv2.CV_16SC2)
         rect = cv2.remap(frame, *self._fixed_maps, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
@@ -102,32 +86,13 @@ class BackgroundModel:
     """
 
     def __init__(self, frames: list[np.ndarray], valid: np.ndarray, grey_scale: float = 1.0):
-        import cv2
-
         stack = np.stack(frames)
         self.median = np.median(stack, axis=0)
         mad = np.median(np.abs(stack - self.median), axis=0)
         # a MAD from ~15 frames scatters by ~30 % cell to cell; noise varies slowly across the
         # image, so a local median of the per-cell estimates is both robust and steady
         mad = median_filter(mad, size=NOISE_WINDOW, mode="nearest")
-        # this sigma holds the lamp's flicker as well as the sensor's noise: a margin the
-        # per-cell test keeps for what static frames cannot show (compression ringing at moving
-        # edges); the low-contrast test uses the noise left once each frame's gain is divided out
         self.sigma = np.maximum(1.4826 * mad, SIGMA_FLOOR * grey_scale).astype(np.float32)
-        lit = valid & (self.median > 0)
-        gains = np.array([np.median(f[lit] / self.median[lit]) if lit.any() else 1.0 for f in stack])
-        steady = stack / np.where(gains > 0, gains, 1.0)[:, None, None]
-        steady_median = np.median(steady, axis=0)
-        sensor = median_filter(np.median(np.abs(steady - steady_median), axis=0), size=NOISE_WINDOW, mode="nearest")
-        sensor = np.maximum(1.4826 * sensor, SIGMA_FLOOR * grey_scale)
-        # the noise of the 3 x 3 mean, measured on the same frames (a third of the sensor's for
-        # white noise; more for correlated noise)
-        box = (LOW_CONTRAST_BOX, LOW_CONTRAST_BOX)
-        means = np.stack([cv2.blur((f - steady_median).astype(np.float32), box) for f in steady])
-        box_mad = median_filter(np.median(np.abs(means - np.median(means, axis=0)), axis=0), size=NOISE_WINDOW, mode="nearest")
-        box_sigma = np.maximum(1.4826 * box_mad, SIGMA_FLOOR * grey_scale / LOW_CONTRAST_BOX)
-        self.box_threshold = np.where(valid, K_SIGMA * box_sigma, np.inf).astype(np.float32)
-        self.low_threshold = np.where(valid, K_LOW_SIGMA * sensor, np.inf).astype(np.float32)
         self.median = self.median.astype(np.float32)
         # cells outside the frame never count: their threshold is infinite
         self.threshold = np.where(valid, K_SIGMA * self.sigma, np.inf).astype(np.float32)
@@ -139,23 +104,16 @@ class BackgroundModel:
         self._sub = (slice(None, None, stride), slice(None, None, stride))
         usable = valid[self._sub] & (self.median[self._sub] > 4 * self.sigma[self._sub])
         self._sub_median = self.median[self._sub][usable]
-        self._sub_low_threshold = self.low_threshold[self._sub][usable]
+        self._sub_threshold = self.threshold[self._sub][usable]
         self._sub_usable = usable
 
     def gain(self, rect: np.ndarray) -> float:
-        """Global illumination factor of a frame relative to the background (robust, 3 passes):
-        the median ratio frame / background, then twice the median over the cells within
-        ``K_LOW_SIGMA`` of the last estimate, so material of low contrast, which the foreground
-        test would pass as background, does not pull the gain toward itself."""
+        """Global illumination factor of a frame relative to the background (robust, 2 passes)."""
         frame = rect[self._sub][self._sub_usable]
         ratio = frame / self._sub_median
         g = float(np.median(ratio))
-        for _ in range(2):
-            quiet = np.abs(frame - g * self._sub_median) < self._sub_low_threshold
-            if not quiet.any():
-                break
-            g = float(np.median(ratio[quiet]))
-        return g
+        quiet = np.abs(frame - g * self._sub_median) < self._sub_threshold
+        return float(np.median(ratio[quiet])) if quiet.any() else g
 
     def foreground(self, rect: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Bed material of a rectified frame: per column, the number of cells of material
@@ -164,19 +122,13 @@ class BackgroundModel:
         import cv2
 
         g = self.gain(rect)
-        diff = rect - g * self.median
-        mean = cv2.blur(diff, (LOW_CONTRAST_BOX, LOW_CONTRAST_BOX))
-        low = (np.abs(mean) > self.box_threshold) & (diff * np.sign(mean) > self.low_threshold)
-        raw = ((np.abs(diff) > self.threshold) | low).view(np.uint8)
+        raw = (cv2.absdiff(rect, g * self.median) > self.threshold).view(np.uint8)
         # closing fills the gaps of the grain texture; no opening: it would erase the thin jet
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
         if self._closing is None:
             self._closing = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, self._closing)
         closed[-1] = 0  # a sentinel: every column has a first empty cell
-        # the lowest cell straddles the bed line, whose contrast with the material may be nil:
-        # it counts as material when the cell above it is
-        closed[0] |= closed[1]
         # bed material: in each column, the foreground that reaches down, unbroken, to the bed
         # (a side view of a flow on a bed); anything above a gap is a splash or noise
         rows = np.argmin(closed, axis=0)
