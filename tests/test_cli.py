@@ -48,8 +48,10 @@ def test_example_refuses_a_folder_in_use(tmp_path, capsys):
 
 
 def _sigint_default() -> None:
-    """In the child: Ctrl-C as on a terminal (a test run in the background inherits it ignored)."""
+    """In the child: Ctrl-C as on a terminal (a test run in the background inherits it ignored,
+    and a signal mask is inherited across exec too)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _cli(*argv: str, env: dict | None = None) -> subprocess.Popen:

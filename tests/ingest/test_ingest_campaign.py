@@ -220,10 +220,10 @@ def test_a_defect_in_one_run_fails_it_alone_with_its_traceback_kept(campaign, tm
 
     real = ingest_module.calibrate_logs
 
-    def defective(sensors, logs, display_path, files):
+    def defective(sensors, logs, display_path, *args):
         if display_path.startswith("R-lvm"):
             return {}["no such key"]  # a KeyError deep in the stage, as a real defect would be
-        return real(sensors, logs, display_path, files)
+        return real(sensors, logs, display_path, *args)
 
     monkeypatch.setattr(ingest_module, "calibrate_logs", defective)
     out = tmp_path / "out"
