@@ -1,6 +1,6 @@
 """The ``pipeline`` command. Thin: parses arguments, calls library code, sets the exit code.
 
-Exit codes (DESIGN.md section 5): 0 all good, 1 some run failed, 2 usage error; 130 after Ctrl-C.
+Exit codes (README, Commands): 0 all good, 1 some run failed, 2 usage error; 130 after Ctrl-C.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """What every ``pipeline`` command shares: exit codes, argument types, the stage summary, and
 how a command runs (:func:`run_handler`: quiet third-party output, usage errors, Ctrl-C).
 
-Exit codes (DESIGN.md section 5): 0 all good, 1 some run failed, 2 usage error; 130 interrupted
+Exit codes (README, Commands): 0 all good, 1 some run failed, 2 usage error; 130 interrupted
 (Ctrl-C; the shell's code for SIGINT).
 """
 from __future__ import annotations

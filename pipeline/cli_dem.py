@@ -1,7 +1,7 @@
 """The ``pipeline dem`` command: a DEM replicate of every run file -> ``/dem`` in each .h5,
 ``OUT/dem_results.csv`` and ``OUT/comparison.csv``. Thin: parses arguments, calls
 :mod:`pipeline.replicate.stage`, prints and sets the exit code (0 all good, 1 some run failed,
-2 usage error; DESIGN.md section 5).
+2 usage error; README, Commands).
 
 Progress: on a terminal a bar per replica in simulated seconds from its first second (the
 settling of its packing included), with tqdm's estimate of the time left; elsewhere (logs,

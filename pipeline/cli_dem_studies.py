@@ -1,8 +1,8 @@
 """``pipeline dem sweep`` and ``pipeline dem convergence``: the DEM runup sweep under eq. 5's
-assumptions and the DEM work-precision study (issue 9 items 4 and 5; docs/dem_studies.md).
+assumptions and the DEM work-precision study (docs/dem_studies.md).
 
 Thin: parses arguments, calls :mod:`pipeline.studies`, prints and sets the exit code (0 all
-good, 1 some case failed in the DEM, 2 usage error; DESIGN.md section 5).
+good, 1 some case failed in the DEM, 2 usage error; README, Commands).
 :func:`add_sweep_parser` and :func:`add_convergence_parser` each add their subcommand to an
 argparse subparsers object and set ``handler`` (the ``pipeline`` convention, also as ``func``);
 :func:`main` parses ``sweep ...`` / ``convergence ...`` on their own, for ``pipeline dem``, whose

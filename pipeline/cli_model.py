@@ -1,7 +1,7 @@
 """``pipeline model``: tables of the analytical runup models and their fit to a campaign's results.
 
 Thin, like :mod:`pipeline.cli`: parses arguments, calls :mod:`pipeline.analytical`, prints and
-sets the exit code (0 all good, 1 the results cannot be used, 2 usage error; DESIGN section 5).
+sets the exit code (0 all good, 1 the results cannot be used, 2 usage error; README, Commands).
 :func:`register` adds the ``model`` command to the ``pipeline`` parser.
 """
 from __future__ import annotations

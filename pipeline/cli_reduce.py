@@ -1,6 +1,6 @@
 """The ``pipeline reduce`` command: run files -> ``/reduced``, ``OUT/results.csv`` (+ parquet) and
 the Fig. 3 campaign tables. Thin: parses arguments, calls :mod:`pipeline.reduce.stage`, prints
-and sets the exit code (0 all good, 1 some run failed, 2 usage error; DESIGN.md section 5).
+and sets the exit code (0 all good, 1 some run failed, 2 usage error; README, Commands).
 
 :func:`register` adds the command to the ``pipeline`` parser.
 """

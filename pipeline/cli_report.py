@@ -2,7 +2,7 @@
 
 Thin: parses arguments, calls :func:`pipeline.report.build_report`, prints and sets the exit
 code (0 report written and no run failed, 1 report written but some run failed or nothing to
-report, 2 usage error; DESIGN.md section 5). :func:`register` adds the command to the
+report, 2 usage error; README, Commands). :func:`register` adds the command to the
 ``pipeline`` parser.
 """
 from __future__ import annotations

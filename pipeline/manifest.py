@@ -6,7 +6,7 @@ folder name, sensors name existing logs, paths stay inside the campaign, a slit 
 in the channel, every number is finite. Every problem is reported with the file and the field
 path (``sensors[2].unit``); so is a file that cannot be read (permissions, a name too long).
 
-Merging (DESIGN.md section 4): ``campaign.toml`` supplies defaults for every run; tables merge key
+Merging (README, input contract): ``campaign.toml`` supplies defaults for every run; tables merge key
 by key with the run winning; arrays (``[[logs]]``, ``[[sensors]]``, ``markers``) are replaced
 whole by the run's own, because merging lists of channels item by item is never what a lab means.
 """

@@ -1,4 +1,4 @@
-"""The definitions every stage shares (DESIGN.md section 6), written once.
+"""The definitions every stage shares (README, Reduction), written once.
 
 The reduction computes them from measurements and the synthetic campaign from its design;
 both import them from here so the two can never disagree.
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: gravitational acceleration, m/s^2 (DESIGN.md section 6)
+#: gravitational acceleration, m/s^2 (README, Reduction)
 G_M_S2 = 9.81
 
 
@@ -27,6 +27,6 @@ def froude_number(velocity_m_s, depth_m, inclination_deg):
 
 
 def mixture_density(solid_fraction, solid_density_kg_m3, fluid_density_kg_m3):
-    """Bulk density of grains in a fluid, rho = Cs rho_s + (1 - Cs) rho_f, kg/m^3 (DESIGN.md
-    section 4: the default when no measured bulk density is given)."""
+    """Bulk density of grains in a fluid, rho = Cs rho_s + (1 - Cs) rho_f, kg/m^3 (README
+    input contract: the default when no measured bulk density is given)."""
     return solid_fraction * solid_density_kg_m3 + (1.0 - solid_fraction) * fluid_density_kg_m3

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-#: Sensor kinds a manifest may name (DESIGN.md section 4), with the units each may be given in
+#: Sensor kinds a manifest may name (README, input contract), with the units each may be given in
 #: and the SI unit it is stored in. ``barrier_force`` is stored as pressure (force / area).
 SENSOR_UNITS: dict[str, dict[str, float]] = {
     "barrier_pressure": {"Pa": 1.0, "kPa": 1e3},

@@ -1,7 +1,7 @@
 """Delimited text logs (CSV, TSV, ...): raw columns and a header, no physics.
 
-Format rules implemented (options come from the run manifest's ``[[logs]]`` entry, DESIGN.md
-section 4, as a :class:`~pipeline.ingest.registry.LogSpec`):
+Format rules implemented (options come from the run manifest's ``[[logs]]`` entry, README
+input contract, as a :class:`~pipeline.ingest.registry.LogSpec`):
 
 - ``skip_rows`` physical lines come first and are kept in the header; the next line holds the
   column names, and with ``units_row = true`` the line after it holds one unit per column.

@@ -30,7 +30,7 @@ MAX_TIME_S = 1e7
 
 @dataclass(frozen=True)
 class LogSpec:
-    """How to read one ``[[logs]]`` entry of a run manifest (DESIGN.md section 4).
+    """How to read one ``[[logs]]`` entry of a run manifest (README, input contract).
 
     ``field`` is the entry's path in the manifest (``"logs[0]"``) so readers can name the
     manifest field at fault. Options other than ``name`` and ``file`` apply to delimited text,

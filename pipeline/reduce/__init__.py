@@ -1,5 +1,5 @@
 """Reduction: calibrated, aligned run records -> P_peak, F'_peak, v, h, rho, Fr, alpha1, alpha2,
-runup and their standard uncertainties (DESIGN.md sections 5-6; issue 4).
+runup and their standard uncertainties (README, Commands and Reduction).
 
 Modules, numerics apart from I/O (STYLE.md):
 

@@ -2,7 +2,7 @@
 density, Froude number, open fraction B and relative post spacing b/Dmax.
 
 Numerics on plain values (STYLE.md): the manifest and the video measurements come in as dicts,
-numbers go out; no file is opened. Definitions: DESIGN.md section 6.
+numbers go out; no file is opened. Definitions: README, Reduction.
 
 * v, h, runup, shock depth h1 and their standard uncertainties: the video measurements stored
   by ingest (``video.measurements``: ``velocity_m_s``/``velocity_u``, ``depth_m``/``depth_u``,
@@ -11,10 +11,10 @@ numbers go out; no file is opened. Definitions: DESIGN.md section 6.
   An override is recorded as such (``velocity_source = "override"``) and carries the standard
   uncertainty ``[reduce] velocity_m_s_u`` / ``depth_m_u`` when given, else 0 (taken as exact).
 * rho = ``[material] bulk_density_kg_m3`` when given (uncertainty ``bulk_density_kg_m3_u``,
-  else 0), else Cs rho_s + (1 - Cs) rho_f (DESIGN.md section 4) with uncertainty 0: the
+  else 0), else Cs rho_s + (1 - Cs) rho_f (README, input contract) with uncertainty 0: the
   nominal densities are taken as exact.
 * Fr = v / sqrt(g h cos theta), g = 9.81 m/s^2; B = n_slits b / w; b/Dmax = b / Dmax; both 0
-  for a check dam (DESIGN.md section 6).
+  for a check dam (README, Reduction).
 * h = 0 or v = 0 (override or video) cannot give coefficients: :class:`InputError` naming the
   field, for that run only. No video and no override: v, h stay NaN (the run keeps the ingest
   flag ``no_video``).
@@ -28,7 +28,7 @@ from typing import Any
 from pipeline.errors import InputError
 from pipeline.physics import mixture_density
 
-#: Gravitational acceleration, m/s^2 (DESIGN.md section 6).
+#: Gravitational acceleration, m/s^2 (README, Reduction).
 
 NAN = float("nan")
 
@@ -75,7 +75,7 @@ def _number(value: Any) -> float:
 
 
 def bulk_density(material: dict[str, Any]) -> Measured:
-    """rho, kg/m^3: the measured bulk density, else Cs rho_s + (1 - Cs) rho_f (DESIGN.md section 4)."""
+    """rho, kg/m^3: the measured bulk density, else Cs rho_s + (1 - Cs) rho_f (README, input contract)."""
     measured = _number(material.get("bulk_density_kg_m3"))
     if math.isfinite(measured):
         u = _number(material.get("bulk_density_kg_m3_u", 0.0))
@@ -88,7 +88,7 @@ def bulk_density(material: dict[str, Any]) -> Measured:
 
 
 def barrier_geometry(manifest: dict[str, Any]) -> tuple[str, float, float]:
-    """(barrier type, B = n_slits b / w, b/Dmax); 0 and 0 for a check dam (DESIGN.md section 6)."""
+    """(barrier type, B = n_slits b / w, b/Dmax); 0 and 0 for a check dam (README, Reduction)."""
     barrier = manifest.get("barrier", {})
     kind = str(barrier.get("type", ""))
     b = _number(barrier.get("slit_width_m", 0.0))
@@ -115,7 +115,7 @@ def flow_quantities(manifest: dict[str, Any], video: dict[str, Any] | None, *, f
     Parameters
     ----------
     manifest : dict
-        The merged run manifest (DESIGN.md section 4).
+        The merged run manifest (README, input contract).
     video : dict or None
         The run's stored video summary (``{"measurements": {...}, ...}``), None without video.
     file : str

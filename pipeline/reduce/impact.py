@@ -4,7 +4,7 @@ F'_peak, the static load and the pore-pressure ratio.
 Numerics only (STYLE.md): arrays in, numbers and arrays out; this module never opens a file.
 Pressures in Pa, heights in m (normal to the bed, from the bed), times in s, F' in N/m.
 
-Rules (DESIGN.md section 6; issue 4, item 2)
+Rules (README, Reduction)
 --------------------------------------------
 * **Arrival** :func:`arrival_time`: the first time after the trigger (t >= 0) that the filtered
   lowest barrier sensor exceeds ``max(ARRIVAL_SIGMAS * noise, ARRIVAL_FRACTION * its maximum)``
@@ -12,7 +12,7 @@ Rules (DESIGN.md section 6; issue 4, item 2)
   two samples that straddle the threshold. It is the arrival *at that sensor*: on the example
   1-2 ms after the front reaches the face, the time the material takes to cover it.
 * **P_peak** :func:`frontal_peak`: "the frontal-impact peak of the lowest barrier pressure
-  sensor" (DESIGN.md section 6; paper section 3.1: "P_peak can be detected by force sensors
+  sensor" (README, Reduction; paper section 3.1: "P_peak can be detected by force sensors
   positioned at the bottom of the dam"): the maximum of the filtered lowest sensor within
   ``FRONTAL_WINDOW_S`` (20 ms) after the arrival, refined by a parabola through the highest
   sample and its neighbours (uniform sampling only). The frontal spike of a flume-scale surge
@@ -47,7 +47,7 @@ Rules (DESIGN.md section 6; issue 4, item 2)
   The rule is exact for a profile that is linear in z and vanishes at the free surface, as
   the example campaign's p = p0 max(0, 1 - z/eta) (truth.json ``pressure_profile``), whenever
   two sensors are loaded.
-* **F'(t)** = integral_0^H p(z, t) dz (DESIGN.md section 6; paper section 3.1: "calculated by
+* **F'(t)** = integral_0^H p(z, t) dz (README, Reduction; paper section 3.1: "calculated by
   integrating the impact pressure along the dam height"); **F'_peak** its maximum in time
   after the arrival :func:`force_peak`: the vertex of a least-squares parabola through F'(t)
   within ``FORCE_FIT_HALF_WIDTH_S`` (10 ms) of its highest sample, the half-width halved

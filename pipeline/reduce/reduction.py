@@ -2,7 +2,7 @@
 :mod:`uncertainty` put together. Takes a :class:`pipeline.run.Run` already in memory and
 returns a :class:`ReducedRun`; it opens no file (the stage and :mod:`results` do the I/O).
 
-Options (``[reduce]`` table of run.toml, DESIGN.md section 4; every one optional, and every one
+Options (``[reduce]`` table of run.toml, README, input contract; every one optional, and every one
 used is recorded in the output): ``velocity_m_s``, ``depth_m`` (overrides, with optional
 ``velocity_m_s_u``, ``depth_m_u``), ``lowpass_hz`` (barrier sensors), and the window rules
 ``frontal_window_s``, ``static_window_s``, ``static_min_delay_s`` (defaults in
@@ -384,7 +384,7 @@ def _pore_pressure(run: Run, out: ReducedRun, file: str) -> None:
 
 
 def _coefficients(values: dict[str, Any], flow: FlowQuantities) -> None:
-    """alpha1 = P_peak/(rho v^2), alpha2 = F'_peak/(rho v^2 h) (DESIGN.md section 6)."""
+    """alpha1 = P_peak/(rho v^2), alpha2 = F'_peak/(rho v^2 h) (README, Reduction)."""
     rho, v, h = flow.density, flow.velocity, flow.depth
     values["alpha1"] = values["alpha1_u"] = values["alpha2"] = values["alpha2_u"] = NAN
     if not (rho.known and v.known and rho.value > 0):

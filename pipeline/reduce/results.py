@@ -1,5 +1,5 @@
 """The reduction's outputs: the ``/reduced`` group of each run file and ``OUT/results.csv``
-(+ ``results.parquet``), whose first columns are a contract (DESIGN.md section 5).
+(+ ``results.parquet``), whose first columns are a contract (README, Commands).
 
 ``/reduced`` (format ``flume-reduced/1``; plain h5py, JSON text for nested metadata)::
 
@@ -40,7 +40,7 @@ from pipeline.store import atomic_h5, attr_text, stored_fingerprint
 REDUCED_GROUP = "reduced"
 REDUCED_FORMAT = "flume-reduced/1"
 
-#: DESIGN.md section 5, in this order (contract).
+#: README, Commands, in this order (contract).
 CONTRACT_COLUMNS = (
     "run_id", "barrier_type", "inclination_deg", "solid_fraction", "B", "b_over_dmax",
     "density_kg_m3", "velocity_m_s", "depth_m", "froude", "p_peak_pa", "f_peak_n_per_m",

@@ -1,7 +1,7 @@
 """Standard uncertainties by LINEAR propagation (first-order Taylor, inputs uncorrelated; GUM
-section 5.1.2), for the reduced quantities of DESIGN.md section 6.
+section 5.1.2), for the reduced quantities of README, Reduction.
 
-Inputs and their standard uncertainties (issue 4, item 4):
+Inputs and their standard uncertainties:
 
 * sensor noise: the standard deviation of each filtered record before the trigger
   (:mod:`pipeline.reduce.signal`);
@@ -76,13 +76,13 @@ def force_u(weights_m: np.ndarray, pressures_pa: np.ndarray, noise_pa: np.ndarra
 
 
 def alpha1(p_peak_pa: float, u_p: float, rho: float, u_rho: float, v: float, u_v: float) -> tuple[float, float]:
-    """alpha1 = P_peak / (rho v^2) and its standard uncertainty (DESIGN.md section 6)."""
+    """alpha1 = P_peak / (rho v^2) and its standard uncertainty (README, Reduction)."""
     value = p_peak_pa / (rho * v * v)
     return value, abs(value) * relative_quadrature((p_peak_pa, u_p, 1), (rho, u_rho, 1), (v, u_v, 2))
 
 
 def alpha2(f_peak: float, u_f: float, rho: float, u_rho: float, v: float, u_v: float, h: float, u_h: float) -> tuple[float, float]:
-    """alpha2 = F'_peak / (rho v^2 h) and its standard uncertainty (DESIGN.md section 6)."""
+    """alpha2 = F'_peak / (rho v^2 h) and its standard uncertainty (README, Reduction)."""
     value = f_peak / (rho * v * v * h)
     return value, abs(value) * relative_quadrature((f_peak, u_f, 1), (rho, u_rho, 1), (v, u_v, 2), (h, u_h, 1))
 

@@ -158,7 +158,7 @@ def runup_froude_figure(results: pd.DataFrame | None, styles: GroupStyles, param
     """(a) h1/h0 against Fr with eq. 5 per B; (b) face runup / h against Fr with the energy model.
 
     Eq. 5's h1 is the depth behind the reflected shock (results.csv ``shock_depth_ratio``),
-    not the face runup (DESIGN section 6), so each model is drawn over the quantity it predicts.
+    not the face runup (README, Reduction), so each model is drawn over the quantity it predicts.
 
     Returns
     -------

@@ -135,7 +135,7 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     runup = section.add(Section("Runup against Froude number", "runup-froude"))
     runup.add(Paragraph(
         "Eq. 5 (momentum approach) predicts h1/h0, the depth behind the reflected shock, not the runup "
-        "at the barrier face (DESIGN section 6): panel (a) compares it with the measured shock_depth_ratio, "
+        "at the barrier face (README, Reduction): panel (a) compares it with the measured shock_depth_ratio, "
         "panel (b) the face runup ratio R/h with the point-mass energy model. Model parameters: "
         f"{params.text()}. Curves end where eq. 5 has no upstream shock (Froude limit)."))
     results = inputs.results

@@ -1,4 +1,4 @@
-"""DEM studies under the analytical model's own assumptions (issue 9, items 4 and 5).
+"""DEM studies under the analytical model's own assumptions (docs/dem_studies.md).
 
 * :mod:`~pipeline.studies.runup_scene`: the steady-inflow runup scene (horizontal frictionless
   bed, a lateral periodic slice of one slit period, a conveyor inflow at a set depth and Froude

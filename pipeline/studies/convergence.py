@@ -1,4 +1,4 @@
-"""Error against wall time of the DEM (work-precision, issue 9 item 5).
+"""Error against wall time of the DEM (work-precision; docs/dem_studies.md).
 
 One reference scene, a sweep scene at one (Fr, B) (default Fr = 3, B = 0.2: a slit dam, so the
 post, the slit outflow and the shock all take part), is run at several time steps and particle

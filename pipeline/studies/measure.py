@@ -32,7 +32,7 @@ has them with figures):
    window relative to h1 (flag ``plateau_drift`` beyond 10 %). Mass conservation across a
    steady travelling jump gives the shock speed s = (m0 u0 - m1 u1)/(m1 - m0), compared with
    the measured one (the DEM bore is broad and not quite steady: they differ).
-6. **Face runup**: the maximum of the smoothed face height after impact (DESIGN section 6:
+6. **Face runup**: the maximum of the smoothed face height after impact (README, Reduction:
    the maximum height of material at the barrier face); **F'_peak** the maximum of the dam load.
    **Front velocity**: station spacing over the difference of the front arrival times.
 7. **Mass-balance check** of the rules: the solid volume downstream of the approach station

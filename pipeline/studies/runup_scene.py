@@ -1,4 +1,4 @@
-"""The steady-inflow runup scene: eq. 5's assumptions as a DEM scene (issue 9 item 4).
+"""The steady-inflow runup scene: eq. 5's assumptions as a DEM scene (docs/dem_studies.md).
 
 The momentum model (reference paper, eqs. 1-5) assumes a continuous, steady, uniform flow of
 depth h0 and velocity u0 on a horizontal channel without basal friction, meeting a check dam

@@ -3,14 +3,14 @@
 ``write_example_campaign(DIR)`` (the ``pipeline example DIR`` command) writes
 
 - ``DIR/campaign.toml``: shared defaults (flume width, material densities, Dmax, barrier
-  position and height), merged under every run.toml (DESIGN.md section 4);
+  position and height), merged under every run.toml (README, input contract);
 - ``DIR/<run_id>/run.toml`` and two DAQ logs per run: ``daq`` (barrier sensors and a trigger
   copy) and ``basal`` (normal-stress plate, pore-pressure transducer and a trigger copy), each
   started at its own time before the trigger, at its own rate, in TDMS, LVM or delimited text;
   the trigger is a pulse, high from the gate opening (t = 0) to ``trigger_pulse_s``;
 - ``DIR/<run_id>/side.avi`` (MJPG) or ``DIR/<run_id>/frames/`` (numbered 8-bit PNG or 16-bit
   TIFF frames): the side-view high-speed video (:mod:`pipeline.synthetic.video`), with the
-  ``[video]`` table of DESIGN.md section 4 in run.toml;
+  ``[video]`` table of README, input contract in run.toml;
 - ``DIR/truth.json``: for every run the values its signals and video were generated from.
 
 The campaign (:func:`plan_campaign`): two groups, 20 deg with Cs = 0.4 and 25 deg with
@@ -42,7 +42,7 @@ DEFAULT_SEED = 20260314
 TRUTH_SCHEMA = "flume-example-truth/1"
 GENERATOR = "pipeline.synthetic"
 
-# Geometry and material shared by all runs (campaign.toml; DESIGN.md section 4).
+# Geometry and material shared by all runs (campaign.toml; README, input contract).
 FLUME_WIDTH_M = 0.20
 BARRIER_X_M = 2.50
 BARRIER_HEIGHT_M = 0.30
@@ -74,7 +74,7 @@ NOISE_SI = {"barrier_pressure": 30.0, "barrier_force": 0.01, "basal_normal": 4.0
 DRIFT_SI = {"barrier_pressure": 120.0, "barrier_force": 0.04, "basal_normal": 25.0, "pore_pressure": 15.0, "trigger": 0.0}
 
 
-# The side-view camera (DESIGN.md section 4 [video]; pipeline.synthetic.video).
+# The side-view camera (README, input contract [video]; pipeline.synthetic.video).
 #: (source, width_px, height_px, fps) by run index; every other run is VIDEO_DEFAULT. A PNG and a
 #: TIFF run exercise the frame-folder readers with other frame sizes and rates (kept few and
 #: small: PNG and TIFF frames are 4-15 times larger than MJPG ones).
@@ -104,7 +104,7 @@ class ExampleDirectoryError(FileExistsError):
 
 @dataclass(frozen=True)
 class SensorPlan:
-    """One [[sensors]] entry and how its raw values are made (DESIGN.md section 4).
+    """One [[sensors]] entry and how its raw values are made (README, input contract).
 
     ``gain``/``offset`` map raw to the manifest ``unit``; ``drift_si`` and ``noise_si`` are in SI
     (Pa for pressures, N for a load cell, V for a trigger); ``raw_unit`` labels the file values.
@@ -223,7 +223,7 @@ class RunPlan:
 
     @property
     def open_fraction(self) -> float:
-        """B = n_slits b / w (DESIGN.md section 6)."""
+        """B = n_slits b / w (README, Reduction)."""
         return self.n_slits * self.slit_width_m / FLUME_WIDTH_M
 
     @property
@@ -253,7 +253,7 @@ def _runup_ratio(alpha1: float, alpha2: float, froude: float) -> float:
 
     With the linear face profile the force F' = p0 eta/2 needs material standing at
     eta >~ 2 (alpha2/alpha1) h for the lowest sensor's sustained pressure to stay below its
-    frontal peak (DESIGN.md section 6: P_peak is the frontal peak); the factor 2.5 keeps it
+    frontal peak (README, Reduction: P_peak is the frontal peak); the factor 2.5 keeps it
     below ~80 %. The weak rise with Fr follows the paper (runup grows with Fr, section 2.2);
     the open fraction enters through alpha2 (wider slits: less load, lower runup).
     """
@@ -312,7 +312,7 @@ def _plan_dynamics(index: int, inclination_deg: float, solid_fraction: float, b_
 def _face_load(rng: np.random.Generator, t_a: float, v: float, h: float, rho: float, alpha1: float,
                alpha2: float, froude: float, band: float, static_gradient: float, tail_s: float) -> sg.FaceLoad:
     """Face height (runup ~0.15 s after impact, settling over ~0.4 s) and the face load solved
-    for P_peak = alpha1 rho v^2 and F'_peak = alpha2 rho v^2 h (DESIGN.md section 6)."""
+    for P_peak = alpha1 rho v^2 and F'_peak = alpha2 rho v^2 h (README, Reduction)."""
     runup = _runup_ratio(alpha1, alpha2, froude) * h
     runup_time = rng.uniform(0.13, 0.18)
     spike_time = rng.uniform(0.003, 0.005)
@@ -343,8 +343,8 @@ def _depth_history(rng: np.random.Generator, front: sg.Front, h: float, froude: 
     """Depth at the station (surge, reflected shock, drainage) and the shock speed, m/s.
 
     h1/h ~ 1.9-2.2, growing with Fr and falling with the open fraction B; the shock speed from
-    the mass balance across it (paper eq. 3). The face runup is 2-3 times h1, as DESIGN.md
-    section 6 expects of short unsteady surges.
+    the mass balance across it (paper eq. 3). The face runup is 2-3 times h1, as README
+    Reduction expects of short unsteady surges.
     """
     h1 = h * (1.9 + 0.2 * (froude - 3.0)) * (1.0 - 0.3 * open_fraction) * (1.0 + rng.uniform(-0.03, 0.03))
     speed = sg.shock_speed(front.velocity_m_s, h, h1, open_fraction, OUTFLOW_RATIO)
@@ -711,7 +711,7 @@ def video_truth(plan: RunPlan, t: np.ndarray | None = None) -> dict[str, np.ndar
     dict of str to ndarray
         ``t_s``; ``front_x_m`` (x_f, the most downstream material on the bed),
         ``depth_at_station_m`` (h(t) at ``depth_station_x_m``), ``face_height_m`` (material
-        height at the barrier face), the tracks of DESIGN.md section 5; ``led_fraction`` (the
+        height at the barrier face), the tracks of README, Commands; ``led_fraction`` (the
         share of each exposure during which the trigger, hence the LED, was on).
     """
     camera = plan.video.camera
@@ -848,7 +848,7 @@ def _toml_table(header: str, items: dict[str, Any]) -> str:
 
 
 def campaign_toml() -> str:
-    """campaign.toml: the defaults every run shares (DESIGN.md section 4)."""
+    """campaign.toml: the defaults every run shares (README, input contract)."""
     return "\n".join([
         "# Example campaign written by pipeline.synthetic; merged under every run.toml (run wins).",
         'schema = "flume-campaign/1"\n',
@@ -860,7 +860,7 @@ def campaign_toml() -> str:
 
 
 def _log_options(log: LogPlan) -> dict[str, Any]:
-    """The [[logs]] entry, with the delimited-text options DESIGN.md section 4 names."""
+    """The [[logs]] entry, with the delimited-text options README, input contract names."""
     entry: dict[str, Any] = {"name": log.name, "file": log.file}
     if log.style == "semicolon":
         entry.update(delimiter=";", decimal=",", skip_rows=len(_banner(log, "")), units_row=True,
@@ -871,7 +871,7 @@ def _log_options(log: LogPlan) -> dict[str, Any]:
 
 
 def _video_toml(plan: RunPlan) -> str:
-    """The [video] table (DESIGN.md section 4): file, nominal fps, markers, depth station, and
+    """The [video] table (README, input contract): file, nominal fps, markers, depth station, and
     [video.sync] with the LED region and the trigger sensor of the daq log."""
     video, camera = plan.video, plan.video.camera
     trigger = next(s.name for s in plan.sensors if s.kind == "trigger" and s.log == "daq")
@@ -898,7 +898,7 @@ def _video_toml(plan: RunPlan) -> str:
 
 
 def run_toml(plan: RunPlan, seed: int, video: bool = True) -> str:
-    """run.toml of a run (DESIGN.md section 4 contract; shared fields in campaign.toml); with the
+    """run.toml of a run (README, input contract; shared fields in campaign.toml); with the
     [video] table when ``video`` and the run has one."""
     if plan.barrier_type == "check":
         barrier = {"type": "check"}

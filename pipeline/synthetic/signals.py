@@ -7,21 +7,21 @@ the gate, m; heights z normal to the bed, m.
 The model, in the order the physics happens:
 
 1. Front kinematics :class:`Front`: the front leaves the gate and decelerates at a constant
-   rate until it hits the barrier face at ``t_a`` with the frontal velocity ``v`` (the DESIGN.md
-   section 6 definition of v, which a quadratic fit of x_f(t) recovers exactly).
+   rate until it hits the barrier face at ``t_a`` with the frontal velocity ``v`` (the README
+   Reduction definition of v, which a quadratic fit of x_f(t) recovers exactly).
 2. Approach depth at the depth station :class:`DepthHistory`: a surge that rises steeply after
-   the front passes, peaks at ``h`` (DESIGN.md section 6: the maximum before the reflected shock
+   the front passes, peaks at ``h`` (README, Reduction: the maximum before the reflected shock
    arrives) and thins; then the shock reflected from the barrier, travelling upstream at the
    speed the mass balance across it gives (paper eq. 3), lifts the depth to the plateau ``h1``;
    at the end the deposit drains to a residual depth.
 3. Material height at the barrier face :class:`FaceHeight`: 0 before ``t_a``, runs up to the
-   runup ``R`` (DESIGN.md section 6: the maximum height at the face), then settles to the static
+   runup ``R`` (README, Reduction: the maximum height at the face), then settles to the static
    deposit height.
 4. Face pressure :class:`FaceLoad`: ``p(z, t) = p0(t) * max(0, 1 - z/eta(t))``, a linear profile
    that vanishes at the free surface, with ``p0`` = frontal spike + dynamic part + earth pressure
    of the material at the face. The amplitudes are solved (:func:`solve_face_load`) so that the
    lowest sensor's frontal peak is ``alpha1 rho v^2`` and the force per unit width peaks at
-   ``alpha2 rho v^2 h`` (DESIGN.md section 6 definitions of alpha1, alpha2).
+   ``alpha2 rho v^2 h`` (README, Reduction definitions of alpha1, alpha2).
 5. Basal sensors at the depth station: ``sigma = rho g cos(theta) h(t)`` and ``u = lambda(t)
    sigma`` with a pore-pressure ratio :class:`PorePressureRatio`.
 
@@ -38,7 +38,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from pipeline.physics import G_M_S2
 
-#: Gravitational acceleration, m/s^2 (DESIGN.md section 6).
+#: Gravitational acceleration, m/s^2 (README, Reduction).
 
 
 # --------------------------------------------------------------------------------------------
@@ -235,7 +235,7 @@ def shock_speed(
     Reference paper eq. 3 with rho1 = rho2 = rho0, h2 = h1, u1 = 0 (dead zone) and
     u2 = alpha_u u0: ``h0 (u0 + s) = h1 s + B h1 alpha_u u0``, so
     ``s = u0 (h0 - B alpha_u h1) / (h1 - h0)``; B = 0 is the check dam. Positive only when
-    A B alpha_u < 1 (DESIGN.md section 6: the shock travels upstream).
+    A B alpha_u < 1 (README, Reduction: the shock travels upstream).
 
     Parameters
     ----------
@@ -511,7 +511,7 @@ def solve_face_load(
         End of the record; maxima are searched up to it.
     max_sustained_ratio : float, -
         The lowest sensor's largest reading after the spike must stay below this fraction of
-        P_peak, so that P_peak is unambiguously the frontal peak (DESIGN.md section 6).
+        P_peak, so that P_peak is unambiguously the frontal peak (README, Reduction).
 
     Raises
     ------
@@ -629,7 +629,7 @@ def raw_reading(
 ) -> np.ndarray:
     """What the DAQ stores for a sensor: raw = (value + drift - offset)/gain + noise/gain.
 
-    The manifest calibration is ``engineering = gain * raw + offset`` (DESIGN.md section 4);
+    The manifest calibration is ``engineering = gain * raw + offset`` (README, input contract);
     the sensor's zero-load reading sits ``baseline_drift`` (engineering units) away from the
     manifest offset, which the pipeline removes from the pre-trigger window. The noise is
     Gaussian with ``noise_std`` in engineering units.

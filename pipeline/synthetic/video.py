@@ -209,7 +209,7 @@ def material_displacement(x_m: np.ndarray, t: np.ndarray, flow: FlowField) -> np
 
 
 def track_truth(flow: FlowField, t: np.ndarray) -> dict[str, np.ndarray]:
-    """The video tracks' truth at DAQ times t (DESIGN.md section 5 tracks, section 6 definitions).
+    """The video tracks' truth at DAQ times t (README, Commands tracks, section 6 definitions).
 
     Parameters
     ----------
@@ -342,7 +342,7 @@ class Camera:
         return np.array(self.homography, dtype=float)
 
     def markers(self, xz_m=MARKERS_XZ_M) -> list[dict[str, list[float]]]:
-        """Marker entries ``{"px": [u, v], "xz_m": [x, z]}`` (DESIGN.md section 4): the bed
+        """Marker entries ``{"px": [u, v], "xz_m": [x, z]}`` (README, input contract): the bed
         points and their exact pixels, rounded to 0.01 px (sub-pixel centroids)."""
         xz = np.asarray(xz_m, dtype=float)
         u, v = apply_homography(self.matrix, xz[:, 0], xz[:, 1])

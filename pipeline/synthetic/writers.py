@@ -344,7 +344,7 @@ def write_delimited(
     """Write columns as delimited text: preamble lines, the names, optionally a units row, rows.
 
     In a manifest the file is read with ``delimiter``, ``decimal``, ``skip_rows =
-    len(preamble)``, ``units_row = units is not None`` (DESIGN.md section 4).
+    len(preamble)``, ``units_row = units is not None`` (README, input contract).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Frontal velocity, approach depth, depth behind the shock and runup from video tracks.
 
-Pure numerics on arrays (DESIGN.md section 6 definitions); times are DAQ seconds.
+Pure numerics on arrays (README, Reduction definitions); times are DAQ seconds.
 
 * **v** (window rule): the front positions with ``x_b - FIT_FAR_M <= x_f <= x_b - FIT_NEAR_M``
   (the last 0.40 m of the approach, stopping 2 cm short of the face, where the front starts to
@@ -19,7 +19,7 @@ Pure numerics on arrays (DESIGN.md section 6 definitions); times are DAQ seconds
   itself never counts as approach depth. Without such a rise (flag ``no_shock_detected``) h is
   the maximum over the record.
 * **shock depth** h1: the largest filtered depth at the station after the shock arrived (the
-  plateau behind the shock, which the momentum model predicts; DESIGN.md section 6).
+  plateau behind the shock, which the momentum model predicts; README, Reduction).
 * **runup**: the maximum of the (3-frame median filtered) material height at the face.
 
 Standard uncertainties (linear propagation): v from the fit covariance (residual scatter, at

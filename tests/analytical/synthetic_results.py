@@ -1,4 +1,4 @@
-"""A results table (DESIGN section 5 columns + shock_depth_m, shock_depth_ratio) with known truth."""
+"""A results table (README, Commands columns + shock_depth_m, shock_depth_ratio) with known truth."""
 import numpy as np
 import pandas as pd
 

@@ -1,4 +1,4 @@
-"""Point-mass runup, hydraulic jump and the hydrodynamic + hydrostatic load (DESIGN section 6)."""
+"""Point-mass runup, hydraulic jump and the hydrodynamic + hydrostatic load (README, Reduction)."""
 import warnings
 
 import numpy as np

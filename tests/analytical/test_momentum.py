@@ -1,6 +1,6 @@
 """Eq. 5 (momentum approach): known values, Faug's limit, and properties over the whole domain.
 
-Domain of the property tests (issue 5): Fr in [1e-4, 1e3], B in [0, 1], alpha_u in [0, 1.5],
+Domain of the property tests: Fr in [1e-4, 1e3], B in [0, 1], alpha_u in [0, 1.5],
 k in [0.05, 20], rho1/rho0 in [0.5, 2]. Every warning is an error here.
 
 Monotonicity asserted, from implicit differentiation at the admissible root (module docstring

@@ -20,8 +20,8 @@ same cases in the same run:
 
 Reported: the best wall time of ``--repeat`` runs (for ``--n`` cases), cases per second, the
 speed-up over the brentq loop, and the maximum relative residual of eq. 5 (|LHS - RHS| over the
-sum of the terms' magnitudes, :func:`momentum_residual`) over the admissible cases. Targets
-(issue 5): >= 1e6 cases/s and >= 100x the brentq loop. The machine is shared: compare ratios.
+sum of the terms' magnitudes, :func:`momentum_residual`) over the admissible cases. Targets:
+>= 1e6 cases/s and >= 100x the brentq loop. The machine is shared: compare ratios.
 """
 from __future__ import annotations
 

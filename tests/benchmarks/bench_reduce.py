@@ -1,5 +1,5 @@
 """Accuracy and speed of ``pipeline reduce`` on the example campaign (a script that prints figures;
-DESIGN.md section 8: speed is measured in benchmarks, not in timed tests).
+README, Benchmarks: speed is measured in benchmarks, not in timed tests).
 
     python tests/benchmarks/bench_reduce.py [--seeds 1 2 3] [--noise-scale 1] [--video] [--overrides]
 

@@ -1,5 +1,5 @@
 """Wall time of ``pipeline run`` on the example campaign, cold and warm (a script that prints figures;
-DESIGN.md section 8: speed is measured in benchmarks, not in timed tests).
+README, Benchmarks: speed is measured in benchmarks, not in timed tests).
 
     python tests/benchmarks/bench_run.py [--runs RUN_ID ...] [--no-video] [--repeat 3]
 

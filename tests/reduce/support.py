@@ -68,7 +68,7 @@ def model_truth(plan: sc.RunPlan) -> dict:
 
 
 def model_manifest(plan: sc.RunPlan, sensors: list[dict], reduce: dict | None) -> dict:
-    """A merged manifest like ingest stores (DESIGN.md section 4) for a model run."""
+    """A merged manifest like ingest stores (README, input contract) for a model run."""
     barrier = {"type": plan.barrier_type, "x_m": sc.BARRIER_X_M, "height_m": sc.BARRIER_HEIGHT_M}
     if plan.barrier_type == "slit":
         barrier.update(slit_width_m=plan.slit_width_m, n_slits=plan.n_slits)

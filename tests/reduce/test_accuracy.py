@@ -1,4 +1,4 @@
-"""Accuracy of the reduction against the example campaign's truth (issue 4, "Accuracy").
+"""Accuracy of the reduction against the example campaign's truth (README, Reduction).
 
 v and h: the video's own measurement errors on the example (noise-free sensors) are up to
 ~1.6 % in v and ~4.6 % in h, beyond the 1 % the issue asks of alpha1, alpha2 and Fr. So the

@@ -1,4 +1,4 @@
-"""Bad and partial inputs (issue 4, "Bad input"): each run computes what its data allow, says what
+"""Bad and partial inputs: each run computes what its data allow, says what
 it could not, and a run that cannot be reduced fails alone with a message naming the field."""
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ def manifest(*, inclination_deg: float = 25.0, width_m: float = 0.05, barrier_x_
              barrier: str = "check", slit_width_m: float = 0.0, n_slits: int = 0,
              d_max_m: float = 0.01, fluid_density_kg_m3: float = 0.0,
              dem: dict[str, Any] | None = None, basal_x_m: float | None = None) -> dict[str, Any]:
-    """A merged run manifest (DESIGN.md section 4) with four barrier sensors and a basal plate."""
+    """A merged run manifest (README, input contract) with four barrier sensors and a basal plate."""
     barrier_table: dict[str, Any] = {"type": barrier, "x_m": barrier_x_m, "height_m": 0.3}
     if barrier == "slit":
         barrier_table.update(slit_width_m=slit_width_m, n_slits=n_slits)

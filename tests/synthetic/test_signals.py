@@ -41,7 +41,7 @@ def test_front_hits_the_barrier_at_arrival_with_the_frontal_velocity(front):
 
 
 def test_quadratic_fit_of_the_front_upstream_recovers_v(front):
-    # DESIGN.md section 6: v from a fit of x_f(t) over a window upstream of the barrier
+    # README, Reduction: v from a fit of x_f(t) over a window upstream of the barrier
     t_a = front.arrival_time_s
     t = np.linspace(t_a - 0.3, t_a, 50)
     coef = np.polyfit(t - t_a, sg.front_position(t, front), 2)
