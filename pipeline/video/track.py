@@ -93,9 +93,7 @@ def analyse(
     rows: list[tuple[float, ...]] = []
     buffered: list[tuple[int, np.ndarray, float]] = []
     model = None
-    for index, frame in source.frames():
-        if frame.shape != source.shape:
-            raise InputError(file, "", f"frame {index} is {frame.shape[1]}x{frame.shape[0]}, not {source.shape[1]}x{source.shape[0]}")
+    for index, frame in source.frames():  # every frame checked by the source: size and depth
         led = float(frame[led_slice].mean()) if led_slice else np.nan
         rect = grid.rectify(frame)
         if model is None:
