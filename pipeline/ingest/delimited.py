@@ -32,6 +32,11 @@ input contract, as a :class:`~pipeline.ingest.registry.LogSpec`):
   whose steps agree to 1e-6 of the median step gives a uniform time base
   (``dt = (t[-1] - t[0]) / (n - 1)``, ``t0 = t[0]``), otherwise explicit times.
 
+:func:`read_header` (``pipeline check``) parses the lines before the data as the reader does
+(:func:`_layout`), from the head of the file, and times the log from the first two and the
+last data rows' time cells, or from ``sample_rate_hz`` and the number of lines; no value is
+parsed.
+
 Values are never parsed row by row in Python. Two paths give the same channels:
 
 - The *fast path*, for the common large log: every cell a number or missing, every row as wide
@@ -61,6 +66,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import mmap
 import os
 import re
@@ -80,7 +86,13 @@ from pandas.errors import EmptyDataError, ParserError
 
 from pipeline import __version__
 from pipeline.errors import InputError
-from pipeline.ingest.registry import MAX_TIME_S, LogSpec, check_time_base
+from pipeline.ingest.registry import (
+    MAX_TIME_S,
+    ChannelHeader,
+    LogHeader,
+    LogSpec,
+    check_time_base,
+)
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".csv", ".txt", ".tsv", ".dat")
@@ -144,6 +156,65 @@ def read(path: Path, spec: LogSpec) -> RawLog:
     _check_options(path, spec)
     log = _read_fast(path, spec)
     return log if log is not None else _read_pandas(path, spec)
+
+
+def read_header(path: Path, spec: LogSpec) -> LogHeader:
+    """The channels of a delimited text log from its head and tail (module docstring); the
+    options, delimiter, names, units and time column checked as :func:`read` checks them.
+
+    Raises
+    ------
+    InputError
+        As :func:`read` does for the lines before the data and for the time cells read.
+    """
+    _check_options(path, spec)
+    if path.stat().st_size == 0:
+        raise InputError(path, "", "file is empty (0 bytes)")
+
+    def parse(head: Head) -> tuple[Head, _Layout]:
+        return head, _layout(path, head.raw, spec, text_encoding(head.raw), whole=head.whole)
+
+    head, layout = parse_head(path, parse)
+    names, lines = layout.names, layout.lines
+    time_index = _time_index(path, spec, names)
+    block = TextBlock(path, lines.data_start, len(head.raw), lines.data_line, layout.sep,
+                      spec.decimal, text_encoding(head.raw), raw=head.raw)
+    first = list(itertools.islice(block.rows(), 2))
+    if not first:
+        raise InputError(path, "", f"no data rows after line {lines.data_line - 1}")
+    if time_index is None:
+        dt = 1.0 / float(spec.sample_rate_hz)
+        rows = count_lines(path, lines.data_start, blank_chars(layout.sep).encode())
+        duration = dt * (rows - 1)
+    else:
+        field = f"{spec.field}.time_column"
+        t = [_time_cell(block, field, line_no, fields, time_index) for line_no, fields in first]
+        last = last_line(path, lines.data_start, head.size, blank_chars(layout.sep).encode())
+        t_last = t[-1] if last is None else _time_cell(
+            block, field, "the last", _fields(last.decode(block.encoding, errors="replace"),
+                                              layout.sep, path, 0), time_index)
+        dt = t[1] - t[0] if len(t) > 1 else float("nan")
+        if not dt > 0:
+            where = f"line {first[1][0]}" if len(t) > 1 else f"line {first[0][0]}, the only row"
+            raise InputError(path, field, f"time does not increase from the first data row to "
+                                          f"the next ({where})")
+        duration = t_last - t[0]
+    channels = {name: ChannelHeader(name, dt, duration, layout.units[i])
+                for i, name in enumerate(names) if i != time_index}
+    return LogHeader(path=path, format="delimited", channels=channels, flags=[])
+
+
+def _time_cell(block: TextBlock, field: str, line_no, fields: list[str], index: int) -> float:
+    """A time cell of a data row as a number, or an :class:`InputError` naming its line."""
+    text = fields[index].strip() if index < len(fields) else ""
+    try:
+        value = float(text.replace(block.decimal, ".")) if text.isascii() else float("nan")
+    except ValueError:
+        value = float("nan")
+    if not np.isfinite(value):
+        raise InputError(block.path, field, f"time {text[:40]!r} is not a finite number "
+                                            f"(line {line_no})")
+    return value
 
 
 def _read_fast(path: Path, spec: LogSpec) -> RawLog | None:
@@ -442,6 +513,59 @@ def from_head(path: Path, parse: Callable[[Head], _T | None]) -> _T | None:
             if head.whole:
                 return None
     return None
+
+
+def parse_head(path: Path, parse: Callable[[Head], _T]) -> _T:
+    """``parse(head)`` on ever longer heads of the file until it succeeds; unlike
+    :func:`from_head`, the error of the whole file or of the longest head is raised (a header
+    check has no second path to explain it)."""
+    for nbytes in _HEAD_BYTES:
+        head = read_head(path, nbytes)
+        try:
+            return parse(head)
+        except (HeadTooShort, InputError) as exc:
+            if head.whole or nbytes == _HEAD_BYTES[-1]:
+                if isinstance(exc, InputError):
+                    raise
+                raise InputError(path, "", f"no data row within the first {nbytes} bytes"
+                                 ) from None
+    raise AssertionError("unreachable")
+
+
+def last_line(path: Path, start: int, size: int, blank: bytes | None = None) -> bytes | None:
+    """The last line after ``start`` holding more than ``blank`` bytes (without its line end),
+    read from the file's end; None when the file's last bytes hold none."""
+    end = data_end(path, start, size, blank)
+    if end is None or end <= start:
+        return None
+    offset = max(start, end - _TAIL_BYTES)
+    with path.open("rb") as f:
+        f.seek(offset)
+        tail = f.read(end - offset)
+    cut = tail.rfind(b"\n", 0, len(tail) - 1)
+    if cut == -1 and offset > start:
+        return None  # a line longer than the tail read
+    return tail[cut + 1:].rstrip(b"\r\n")
+
+
+def count_lines(path: Path, start: int, blank: bytes | None = None) -> int:
+    """Lines from byte ``start`` to the end of the file, trailing blank lines left out: an upper
+    bound on its data rows (blank lines within count), counted in C, nothing parsed."""
+    size = path.stat().st_size
+    end = data_end(path, start, size, blank)
+    if end is None or end <= start:
+        return 0
+    count, pos = 0, start
+    with path.open("rb") as f:
+        f.seek(start)
+        while pos < end:
+            chunk = f.read(min(1 << 22, end - pos))
+            if not chunk:
+                break
+            count += chunk.count(b"\n")
+            pos += len(chunk)
+            last = chunk[-1:]
+    return count + (last != b"\n")
 
 
 def data_end(path: Path, start: int, size: int, blank: bytes | None = None) -> int | None:

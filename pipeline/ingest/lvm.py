@@ -61,9 +61,17 @@ The data rows are parsed as :mod:`pipeline.ingest.delimited` parses them, with i
   parsed by :func:`pipeline.ingest.delimited.parse_block`, which explains any error.
 
 Nothing is written next to the raw file (unlike lvm_read, which caches a pickle there).
+
+:func:`read_header` (``pipeline check``) parses the file header and the first segment header
+as the reader does, from the head of the file; a channel timed by ``Delta_X`` lasts
+``Samples`` of them (the lines, without ``Samples``), one timed by an X column from its first
+to its last row's X value. More segment headers without ``segment`` are the reader's error;
+a later segment is taken to name the channels the first one names.
 """
 from __future__ import annotations
 
+import itertools
+import mmap
 import re
 from dataclasses import dataclass
 from datetime import datetime
@@ -76,9 +84,13 @@ from pipeline.ingest.delimited import (
     Head,
     HeadTooShort,
     TextBlock,
+    blank_chars,
+    count_lines,
     data_end,
     from_head,
+    last_line,
     parse_block,
+    parse_head,
     read_bytes,
     read_floats,
     reader_version,
@@ -86,7 +98,7 @@ from pipeline.ingest.delimited import (
     time_base,
     trim_blank_tail,
 )
-from pipeline.ingest.registry import LogSpec, check_time_base
+from pipeline.ingest.registry import ChannelHeader, LogHeader, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".lvm",)
@@ -137,6 +149,98 @@ def read(path: Path, spec: LogSpec) -> RawLog:
     """
     log = _read_fast(path, spec)
     return log if log is not None else _read_pandas(path, spec)
+
+
+def read_header(path: Path, spec: LogSpec) -> LogHeader:
+    """The channels of an LVM file from its file header and first segment header (module
+    docstring), checked as :func:`read` checks them; no data row is parsed.
+
+    Raises
+    ------
+    InputError
+        As :func:`read` does for the headers, the time base and ``segment``.
+    """
+    if path.stat().st_size == 0:
+        raise InputError(path, "", "file is empty (0 bytes)")
+
+    def parse(head: Head):
+        cursor = _Cursor(path, head.raw, text_encoding(head.raw))
+        fmt = _read_format(cursor)
+        cursor.skip_blank()
+        header, header_line, names, names_line = _segment_head(cursor, fmt.sep)
+        block = TextBlock(path, cursor.pos, len(head.raw), cursor.line_no, fmt.sep, fmt.decimal,
+                          fmt.encoding, raw=head.raw)
+        first = list(itertools.islice(block.rows(), 2))
+        if not first and not head.whole:
+            raise HeadTooShort
+        return head, fmt, _Segment(header, header_line, names, names_line, block), first
+
+    head, fmt, segment, first = parse_head(path, parse)
+    columns = _channel_columns(segment)
+    n_segments = _count_segment_headers(path)
+    if n_segments > 1 and spec.segment is None:
+        _select(path, spec, n_segments)  # raises: which segment?
+    if not first:
+        raise InputError(path, "", f"segment 1 has no data rows (column names at line "
+                                   f"{segment.names_line})")
+    block, blank = segment.block, blank_chars(fmt.sep).encode()
+    times: dict[int, tuple[float, float]] = {}  # X column -> (dt, duration)
+    channels = {}
+    for j in columns:
+        name = segment.names[j]
+        if name in channels:
+            raise InputError(path, name, f"two channels share this name (line "
+                             f"{segment.names_line})")
+        x = max((x for x in segment.x_columns() if x < j), default=None)
+        if fmt.x_columns == "No" or x is None or not _cell(first[0][1], x):
+            dt = segment.number("Delta_X", j)
+            where = f"channel {name!r}, segment header at line {segment.header_line}"
+            if dt is None:
+                raise InputError(path, "Delta_X", f"missing, and no X column ({where})")
+            n = segment.count("Samples", j) or count_lines(path, block.start, blank)
+            check_time_base(path, "Delta_X", "X0", dt_s=dt, t0_s=segment.number("X0", j) or 0.0,
+                            n=n, where=where)
+            dt_duration = (dt, dt * (n - 1))
+        else:
+            if x not in times:
+                times[x] = _x_time(block, first, last_line(path, block.start, head.size, blank), x)
+            dt_duration = times[x]
+        channels[name] = ChannelHeader(name, *dt_duration, unit=segment.value("Y_Unit_Label", j))
+    return LogHeader(path=path, format="lvm", channels=channels, flags=[])
+
+
+def _cell(fields: list[str], column: int) -> str:
+    return fields[column].strip() if column < len(fields) else ""
+
+
+def _x_time(block: TextBlock, first: list[tuple[int, list[str]]], last: bytes | None,
+            x: int) -> tuple[float, float]:
+    """``(dt, duration)`` of an X column from its first two and its last data rows."""
+    rows = [(f"line {line_no}", fields) for line_no, fields in first]
+    if last is not None:
+        rows.append(("the last data row", last.decode(block.encoding, errors="replace")
+                     .split(block.sep)))
+    t = []
+    for where, fields in rows:
+        text = _cell(fields, x).replace(block.decimal, ".")
+        if not _NUMBER.fullmatch(text):
+            raise InputError(block.path, "X_Value", f"{text[:40]!r} is not a number ({where})")
+        t.append(float(text))
+    if len(t) < 2 or not t[1] > t[0]:
+        raise InputError(block.path, "X_Value", f"time does not increase from the first data "
+                                                f"row ({rows[0][0]}) to the next")
+    return t[1] - t[0], t[-1] - t[0]
+
+
+def _count_segment_headers(path: Path) -> int:
+    """Segment headers of the file: its ``***End_of_Header***`` lines but the file header's,
+    found in the mapped file (nothing is read into Python)."""
+    tag = _END_OF_HEADER.encode()
+    with path.open("rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        count, pos = 0, mm.find(tag)
+        while pos != -1:
+            count, pos = count + 1, mm.find(tag, pos + len(tag))
+    return max(count - 1, 0)
 
 
 def _read_fast(path: Path, spec: LogSpec) -> RawLog | None:

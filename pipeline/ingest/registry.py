@@ -1,7 +1,9 @@
 """Find the reader for a DAQ file by its suffix (ObsPy/xarray style registry).
 
 Each reader module offers ``SUFFIXES``, ``is_<fmt>(path) -> bool`` (a cheap sniff of the
-content) and ``read(path, spec) -> RawLog``; this module is the only place that knows them all.
+content), ``read(path, spec) -> RawLog`` and ``read_header(path, spec) -> LogHeader`` (what the
+file says of its channels and time base without parsing its samples, for ``pipeline check``);
+this module is the only place that knows them all.
 
 It also holds the limits every reader applies to the time base a file states
 (:func:`check_time_base`), so that the three formats agree on what a usable time axis is.
@@ -55,6 +57,31 @@ class LogSpec:
         return cls(field=f"logs[{index}]", **{k: v for k, v in entry.items() if k in known})
 
 
+@dataclass(frozen=True)
+class ChannelHeader:
+    """One channel as a log's header states it, its samples unread.
+
+    ``dt_s`` is the sampling interval (the first step of a time column for text logs), and
+    ``duration_s`` the time from the first to the last sample (None when the header cannot
+    tell it).
+    """
+
+    name: str
+    dt_s: float
+    duration_s: float | None
+    unit: str = ""
+
+
+@dataclass
+class LogHeader:
+    """A log's channels and flags as its header states them (:func:`read_log_header`)."""
+
+    path: Path
+    format: str
+    channels: dict[str, ChannelHeader]
+    flags: list[str]
+
+
 def _modules() -> list[ModuleType]:
     from pipeline.ingest import delimited, lvm, tdms
 
@@ -78,6 +105,15 @@ def read_log(path: Path, spec: LogSpec | None = None) -> RawLog:
     if not path.is_file():
         raise InputError(path, f"{spec.field}.file", "file not found")
     return reader_for(path, spec).read(path, spec)
+
+
+def read_log_header(path: Path, spec: LogSpec | None = None) -> LogHeader:
+    """The header of a DAQ log, read by the reader its suffix names: the same parsing and
+    checks as :func:`read_log` up to the samples, which are not parsed."""
+    spec = spec or LogSpec(file=path.name)
+    if not path.is_file():
+        raise InputError(path, f"{spec.field}.file", "file not found")
+    return reader_for(path, spec).read_header(path, spec)
 
 
 def check_time_base(path: Path, dt_field: str, t0_field: str, *, dt_s: float, t0_s: float,

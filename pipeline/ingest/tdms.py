@@ -36,6 +36,9 @@ npTDMS documentation, https://nptdms.readthedocs.io):
   and is an error; so is a cut that loses the waveform properties (DAQmx logging writes them
   in a last, metadata-only segment, as in npTDMS' ``raw1.tdms``). npTDMS' own warnings are
   kept in ``header["nptdms_warnings"]``.
+- :func:`read_header` reads the metadata only (:meth:`nptdms.TdmsFile.read_metadata`: the
+  segments' object lists and properties, no sample) and applies the same property and time
+  base checks; a channel's length comes from the segments' metadata.
 """
 from __future__ import annotations
 
@@ -52,7 +55,7 @@ import nptdms.log
 import numpy as np
 
 from pipeline.errors import InputError
-from pipeline.ingest.registry import LogSpec, check_time_base
+from pipeline.ingest.registry import ChannelHeader, LogHeader, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".tdms",)
@@ -125,6 +128,42 @@ def read(path: Path, spec: LogSpec) -> RawLog:
                   channels=raw_channels, header=header, start_time=start_time, flags=flags)
 
 
+def read_header(path: Path, spec: LogSpec) -> LogHeader:
+    """The channels of a TDMS file from its metadata only, no sample read (``pipeline check``).
+
+    Channels, time bases and truncation are checked as :func:`read` checks them; a channel's
+    values (its DAQmx scaling) are not. Non-numeric and empty channels are left out.
+
+    Raises
+    ------
+    InputError
+        As :func:`read` does for the file's metadata.
+    """
+    tdms_file, _ = _read_with_nptdms(path, metadata_only=True)
+    _, truncated = walk_lead_ins(path)
+    start_time = _log_start_time(path, tdms_file)
+    channels = {}
+    for group in tdms_file.groups():
+        for channel in group.channels():
+            name = f"{group.name}/{channel.name}"
+            try:
+                n, kind = len(channel), np.dtype(channel.dtype).kind
+            except Exception as exc:  # npTDMS raises KeyError, ValueError, ... for bad scales
+                raise InputError(path, name, f"npTDMS cannot give the channel's type: "
+                                             f"{type(exc).__name__}: {exc}") from exc
+            if n == 0 or kind not in "biuf":
+                continue
+            if name in channels:
+                raise InputError(path, name, "two TDMS channels share this group/channel name")
+            dt, _ = _time_base(path, name, channel.properties, start_time, truncated, n)
+            channels[name] = ChannelHeader(name, dt, dt * (n - 1),
+                                           str(channel.properties.get("unit_string", "")))
+    if not channels:
+        raise InputError(path, "", "no TDMS channel holds numeric samples")
+    return LogHeader(path=path, format="tdms", channels=channels,
+                     flags=["truncated"] if truncated else [])
+
+
 def walk_lead_ins(path: Path) -> tuple[int, dict | None]:
     """Count the segment lead-ins of a TDMS file and detect a truncated final segment.
 
@@ -161,8 +200,9 @@ def _truncation(declared: int | None, size: int, segment: int) -> dict:
     return {"declared_bytes": declared, "file_bytes": size, "segment": segment}
 
 
-def _read_with_nptdms(path: Path) -> tuple[nptdms.TdmsFile, list[str]]:
-    """The whole file read by npTDMS, and the warnings it logged while reading."""
+def _read_with_nptdms(path: Path, metadata_only: bool = False
+                      ) -> tuple[nptdms.TdmsFile, list[str]]:
+    """The whole file (or its metadata only) read by npTDMS, and the warnings it logged."""
     with path.open("rb") as f:
         lead = f.read(len(_TAG))
     if lead != _TAG:
@@ -170,7 +210,8 @@ def _read_with_nptdms(path: Path) -> tuple[nptdms.TdmsFile, list[str]]:
         raise InputError(path, "", f"not a readable TDMS file: {what}")
     with _captured_warnings("nptdms") as warnings:
         try:
-            tdms_file = nptdms.TdmsFile.read(path)
+            read = nptdms.TdmsFile.read_metadata if metadata_only else nptdms.TdmsFile.read
+            tdms_file = read(path)
         except Exception as exc:  # npTDMS raises many types for corrupt files; report them all
             raise InputError(path, "", f"not a readable TDMS file: {exc}") from exc
     if not any(True for group in tdms_file.groups() for _ in group.channels()):
@@ -231,6 +272,22 @@ def _numeric_channels(path: Path, tdms_file: nptdms.TdmsFile
 def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel, data: np.ndarray,
                  start_time: datetime | None, truncated: dict | None) -> RawChannel:
     properties = channel.properties
+    values = np.asarray(data, dtype=np.float64)
+    dt, t0 = _time_base(path, name, properties, start_time, truncated, len(values))
+    return RawChannel(
+        name=name,
+        values=values,
+        unit=str(properties.get("unit_string", "")),
+        properties={"group": channel.group_name, "channel": channel.name,
+                    **_jsonable_properties(properties)},
+        dt_s=dt,
+        t0_s=t0,
+    )
+
+
+def _time_base(path: Path, name: str, properties: dict, start_time: datetime | None,
+               truncated: dict | None, n: int) -> tuple[float, float]:
+    """A channel's ``(dt_s, t0_s)`` from its waveform properties, checked (module docstring)."""
     if properties.get("wf_increment") is None:
         # DAQmx logging may write the waveform properties in a last, metadata-only segment
         lost = (f"; the file is truncated at byte {truncated['file_bytes']}, and the property "
@@ -243,20 +300,10 @@ def _raw_channel(path: Path, name: str, channel: nptdms.TdmsChannel, data: np.nd
     late = 0.0  # how much later than the log this channel starts, s
     if start_time is not None and channel_start is not None:
         late = (channel_start - start_time).total_seconds()
-    values = np.asarray(data, dtype=np.float64)
     where = f"the channel starts {late:g} s after the log's wf_start_time" if late else ""
     check_time_base(path, f"{name}.wf_increment", f"{name}.wf_start_offset", dt_s=dt,
-                    t0_s=t0 + late, n=len(values), where=where)
-    t0 += late
-    return RawChannel(
-        name=name,
-        values=values,
-        unit=str(properties.get("unit_string", "")),
-        properties={"group": channel.group_name, "channel": channel.name,
-                    **_jsonable_properties(properties)},
-        dt_s=dt,
-        t0_s=t0,
-    )
+                    t0_s=t0 + late, n=n, where=where)
+    return dt, t0 + late
 
 
 def _number_property(path: Path, name: str, properties: dict, key: str,
