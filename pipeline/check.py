@@ -104,8 +104,10 @@ def check_campaign(campaign_dir: Path, *, only: list[str] | None = None,
     if only is not None:
         unknown = sorted(set(only) - {p.name for p in folders})
         folders = [p for p in folders if p.name in only]
-        results += [RunCheck(r, [Problem("", "", f"no run folder {r!r} in {campaign_dir}")])
-                    for r in unknown]
+        for run_id in unknown:
+            results.append(RunCheck(run_id, [Problem("", "", f"no run folder {run_id!r} in {campaign_dir}")]))
+            if report:
+                report(results[-1])
     for folder in folders:
         start = time.perf_counter()
         if broken:
