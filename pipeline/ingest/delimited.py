@@ -182,6 +182,7 @@ def read_header(path: Path, spec: LogSpec) -> LogHeader:
     first = list(itertools.islice(block.rows(), 2))
     if not first:
         raise InputError(path, "", f"no data rows after line {lines.data_line - 1}")
+    last = last_fields(block, head.size, len(names), len(names), names)
     if time_index is None:
         dt = 1.0 / float(spec.sample_rate_hz)
         rows = count_lines(path, lines.data_start, blank_chars(layout.sep).encode())
@@ -189,10 +190,8 @@ def read_header(path: Path, spec: LogSpec) -> LogHeader:
     else:
         field = f"{spec.field}.time_column"
         t = [_time_cell(block, field, line_no, fields, time_index) for line_no, fields in first]
-        last = last_line(path, lines.data_start, head.size, blank_chars(layout.sep).encode())
-        t_last = t[-1] if last is None else _time_cell(
-            block, field, "the last", _fields(last.decode(block.encoding, errors="replace"),
-                                              layout.sep, path, 0), time_index)
+        t_last = t[-1] if last is None else _time_cell(block, field, "the last data row", last,
+                                                       time_index)
         dt = t[1] - t[0] if len(t) > 1 else float("nan")
         if not dt > 0:
             where = f"line {first[1][0]}" if len(t) > 1 else f"line {first[0][0]}, the only row"
@@ -212,9 +211,31 @@ def _time_cell(block: TextBlock, field: str, line_no, fields: list[str], index: 
     except ValueError:
         value = float("nan")
     if not np.isfinite(value):
-        raise InputError(block.path, field, f"time {text[:40]!r} is not a finite number "
-                                            f"(line {line_no})")
+        where = f"line {line_no}" if isinstance(line_no, int) else line_no
+        raise InputError(block.path, field, f"time {text[:40]!r} is not a finite number ({where})")
     return value
+
+
+def last_fields(block: TextBlock, size: int, min_fields: int, max_fields: int,
+                names: list[str]) -> list[str] | None:
+    """The fields of the file's last data row (read from its end), checked for their number as
+    :meth:`TextBlock.check_field_counts` checks every row; None when the end shows no row."""
+    last = last_line(block.path, block.start, size, blank_chars(block.sep).encode())
+    if last is None:
+        return None
+    where = "the last data row"
+    try:
+        fields = _fields(last.decode(block.encoding, errors="replace"), block.sep, block.path, 0)
+    except InputError as exc:
+        raise InputError(block.path, where, exc.message) from None
+    n = len(fields)
+    if n < min_fields:
+        missing = names[n] if n < len(names) else f"field {n + 1}"
+        raise InputError(block.path, missing, f"{where} has {n} fields, expected {min_fields} "
+                         f"(missing: {', '.join(map(repr, names[n:min_fields]))}): file cut short?")
+    if n > max_fields:
+        raise InputError(block.path, where, f"{where} has {n} fields, expected {max_fields}")
+    return fields
 
 
 def _read_fast(path: Path, spec: LogSpec) -> RawLog | None:

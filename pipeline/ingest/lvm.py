@@ -65,8 +65,9 @@ Nothing is written next to the raw file (unlike lvm_read, which caches a pickle 
 :func:`read_header` (``pipeline check``) parses the file header and the first segment header
 as the reader does, from the head of the file; a channel timed by ``Delta_X`` lasts
 ``Samples`` of them (the lines, without ``Samples``), one timed by an X column from its first
-to its last row's X value. More segment headers without ``segment`` are the reader's error;
-a later segment is taken to name the channels the first one names.
+to its last row's X value; fewer lines than ``Samples`` flag it ``"truncated"`` (lines are
+counted, not parsed). More segment headers without ``segment`` are the reader's error; a
+later segment is taken to name the channels the first one names.
 """
 from __future__ import annotations
 
@@ -88,7 +89,7 @@ from pipeline.ingest.delimited import (
     count_lines,
     data_end,
     from_head,
-    last_line,
+    last_fields,
     parse_block,
     parse_head,
     read_bytes,
@@ -184,6 +185,7 @@ def read_header(path: Path, spec: LogSpec) -> LogHeader:
         raise InputError(path, "", f"segment 1 has no data rows (column names at line "
                                    f"{segment.names_line})")
     block, blank = segment.block, blank_chars(fmt.sep).encode()
+    last = last_fields(block, head.size, columns[-1] + 1, _max_fields(segment), segment.names)
     times: dict[int, tuple[float, float]] = {}  # X column -> (dt, duration)
     channels = {}
     for j in columns:
@@ -203,23 +205,29 @@ def read_header(path: Path, spec: LogSpec) -> LogHeader:
             dt_duration = (dt, dt * (n - 1))
         else:
             if x not in times:
-                times[x] = _x_time(block, first, last_line(path, block.start, head.size, blank), x)
+                times[x] = _x_time(block, first, last, x)
             dt_duration = times[x]
         channels[name] = ChannelHeader(name, *dt_duration, unit=segment.value("Y_Unit_Label", j))
-    return LogHeader(path=path, format="lvm", channels=channels, flags=[])
+    flags = []
+    samples = {segment.count("Samples", j) for j in columns}
+    if n_segments == 1 and len(samples) == 1 and (declared := samples.pop()):
+        # fewer lines than Samples is a cut file (the reader's "truncated"); the lines are
+        # counted in C, blank ones included, so the test errs towards a complete file
+        if count_lines(path, block.start, blank) < declared:
+            flags.append("truncated")
+    return LogHeader(path=path, format="lvm", channels=channels, flags=flags)
 
 
 def _cell(fields: list[str], column: int) -> str:
     return fields[column].strip() if column < len(fields) else ""
 
 
-def _x_time(block: TextBlock, first: list[tuple[int, list[str]]], last: bytes | None,
+def _x_time(block: TextBlock, first: list[tuple[int, list[str]]], last: list[str] | None,
             x: int) -> tuple[float, float]:
     """``(dt, duration)`` of an X column from its first two and its last data rows."""
     rows = [(f"line {line_no}", fields) for line_no, fields in first]
     if last is not None:
-        rows.append(("the last data row", last.decode(block.encoding, errors="replace")
-                     .split(block.sep)))
+        rows.append(("the last data row", last))
     t = []
     for where, fields in rows:
         text = _cell(fields, x).replace(block.decimal, ".")
