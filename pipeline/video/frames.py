@@ -1,4 +1,6 @@
-"""Frame sources: a video file (``cv2.VideoCapture``) or a folder of numbered frames.
+"""Frame sources: a video file (``cv2.VideoCapture``), a folder of numbered frames, a multi-page
+TIFF stack or a Photron MRAW (:mod:`pipeline.video.native`; Phantom CINE is refused with how to
+export it, ``docs/video_formats.md``).
 
 Frames are streamed one at a time, never all held in memory, as grey arrays in their own depth
 (uint8 or uint16; colour is converted with OpenCV's luma weights). Timing never
@@ -7,6 +9,8 @@ trusts the container: frame ``k`` is at ``k / fps`` on the camera clock with the
 
 * a folder's file numbers are the frame indices, so a missing number is a dropped frame: its
   index is skipped (timing stays right) and the source is flagged ``frames_dropped``;
+* a TIFF stack's frame times, when it states them, time its pages (gaps: ``frames_dropped``;
+  times that do not advance: an :class:`InputError` naming the page);
 * a video file's presentation timestamps (``CAP_PROP_POS_MSEC``), when they advance, are checked
   for gaps (dropped frames, ``frames_dropped``) and repeats (``frames_duplicated``); timestamps
   that are not finite, or that do not advance on the whole, tell nothing and are not used.
@@ -20,7 +24,7 @@ else the source is an :class:`InputError` naming the file and the frame.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +50,7 @@ class FrameSource:
     ----------
     path : Path
     kind : str
-        ``"video"`` or ``"folder"``.
+        ``"video"``, ``"folder"``, ``"stack"`` (TIFF) or ``"mraw"``.
     indices : ndarray of int
         Camera-clock frame index of each frame in the stream order (``k / fps`` is its time).
     shape : (int, int)
@@ -64,6 +68,10 @@ class FrameSource:
     flags: list[str] = field(default_factory=list)
     luma_plane: bool = False  # a video decoded straight to its luma plane
     _files: list[Path] = field(default_factory=list, repr=False)
+    # native sources: (camera-clock index, raw frame in OpenCV order, which frame) per frame
+    _stream: Callable[[], Iterator[tuple[int, np.ndarray, str]]] | None = field(default=None,
+                                                                               repr=False)
+    name: str = ""  # the file as the user knows it, for messages
 
     def __len__(self) -> int:
         return len(self.indices)
@@ -77,6 +85,12 @@ class FrameSource:
         if self.kind == "folder":
             for index, path in zip(self.indices, self._files, strict=True):
                 yield int(index), self._checked(_grey(_imread(path)), path.name)
+            return
+        if self._stream is not None:
+            shown = self.name or self.path
+            for index, image, which in self._stream():
+                grey = _grey(_checked_pixels(image, shown, which))
+                yield index, self._checked(grey, which)
             return
         import cv2
 
@@ -96,28 +110,43 @@ class FrameSource:
             self.indices = np.arange(len(stamps))
             self.flags += [f for f in _timestamp_flags(np.array(stamps)) if f not in self.flags]
 
-
     def _checked(self, frame: np.ndarray, which: str) -> np.ndarray:
         """The frame, if it has the source's size and depth; else an :class:`InputError`."""
         if frame.shape != self.shape or _DEPTHS.get(frame.dtype) != self.bit_depth:
-            raise InputError(self.path, which, f"a {frame.shape[1]}x{frame.shape[0]} "
+            raise InputError(self.name or self.path, which, f"a {frame.shape[1]}x{frame.shape[0]} "
                              f"{frame.dtype} frame in a source of {self.shape[1]}x"
                              f"{self.shape[0]} {self.bit_depth}-bit frames")
         return frame
 
 
-def open_frames(path: Path, *, file: str, field: str = "video.file") -> FrameSource:
-    """Open a video file or a folder of numbered frames and check what it holds.
+def open_frames(path: Path, *, file: str, field: str = "video.file",
+                fps: float | None = None) -> FrameSource:
+    """Open a video file, a folder of numbered frames, a TIFF stack or an MRAW and check what it
+    holds.
+
+    ``fps`` is the manifest's frame rate: a TIFF stack's frame times are put on the frame clock
+    with it, and an MRAW header's record rate must agree with it.
 
     Raises
     ------
     InputError
         Naming ``file`` and ``field``: unreadable, empty, or frames of differing sizes.
     """
+    from pipeline.video import native
+
     if path.is_dir():
         return _open_folder(path, file, field)
     if not path.is_file():
         raise InputError(file, field, "no such video file or frame folder")
+    suffix = path.suffix.lower()
+    if suffix in native.CINE_SUFFIXES:
+        raise InputError(file, field, "Phantom CINE is not read: export the recording from PCC "
+                         "as a TIFF stack, a folder of TIFF frames or an MRAW "
+                         "(docs/video_formats.md)")
+    if suffix in native.STACK_SUFFIXES:
+        return FrameSource(path=path, name=file, **native.open_stack(path, file, field, fps))
+    if suffix in native.MRAW_SUFFIXES:
+        return FrameSource(path=path, name=file, **native.open_mraw(path, file, field, fps))
     return _open_video(path, file, field)
 
 
