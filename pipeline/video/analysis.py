@@ -52,7 +52,7 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
     video = manifest.data["video"]
     shown = f"{manifest.run_dir.name}/{video['file']}"
     path = manifest.resolve(video["file"], "video.file")
-    source = open_frames(path, file=shown)
+    source = open_frames(path, file=shown, fps=float(video["fps"]))
     geometry = BedGeometry.from_markers(
         video["markers"], source.shape, file=manifest.display_path,
         camera_matrix=video.get("camera_matrix"), distortion=video.get("distortion"),
@@ -70,6 +70,7 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
     tracks: Tracks = analyse(
         source, geometry, x_view=x_view, z_top_m=z_top, x_barrier_m=x_barrier, x_station_m=x_station,
         led_roi_px=sync.get("led_roi_px"), file=shown, on_frame=overlay,
+        mask=video.get("mask"), manifest_file=manifest.display_path,
     )
     t_cam = tracks.index / float(video["fps"])
     trigger = channels.get(sync.get("trigger_sensor", ""))

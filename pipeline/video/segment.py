@@ -16,6 +16,11 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    brighter than the wall), then a morphological closing (gaps in the grain texture); in each
    x column only the foreground that reaches down unbroken to the bed is kept: seen from the
    side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
+5. **Static mask** (``video.mask``, :func:`mask_cells`): cells of polygons the user drew over
+   the barrier, a reflection or a ruler are never foreground and are left out of the
+   illumination gain. A masked band does not cut a column, though: a masked cell takes the
+   state of the cell above it, so material seen above a ruler on the bed still stands on the
+   bed, and material hidden by the mask alone is not counted.
 
 The result per frame is the height of material above the bed in each x column.
 """
@@ -26,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
+from pipeline.errors import ManifestError
 from pipeline.video.geometry import BedGeometry
 
 #: a cell is foreground when it differs from the background by more than this many sigmas
@@ -85,7 +91,15 @@ class BackgroundModel:
         Grey levels per 8-bit level (256 for 16-bit frames), for the noise floor.
     """
 
-    def __init__(self, frames: list[np.ndarray], valid: np.ndarray, grey_scale: float = 1.0):
+    def __init__(self, frames: list[np.ndarray], valid: np.ndarray, grey_scale: float = 1.0,
+                 masked: np.ndarray | None = None):
+        if masked is not None and masked.any():
+            valid = valid & ~masked  # never foreground, never in the gain
+            # rows holding masked cells, top down, below the sentinel row (see foreground)
+            self._mask_rows = np.flatnonzero(masked[:-1].any(axis=1))[::-1]
+            self._masked = masked
+        else:
+            self._mask_rows, self._masked = np.array([], dtype=int), None
         stack = np.stack(frames)
         self.median = np.median(stack, axis=0)
         mad = np.median(np.abs(stack - self.median), axis=0)
@@ -129,6 +143,8 @@ class BackgroundModel:
             self._closing = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, self._closing)
         closed[-1] = 0  # a sentinel: every column has a first empty cell
+        for i in self._mask_rows:  # top down: a masked cell is what the cell above it is
+            np.copyto(closed[i], closed[i + 1], where=self._masked[i])
         # bed material: in each column, the foreground that reaches down, unbroken, to the bed
         # (a side view of a flow on a bed); anything above a gap is a splash or noise
         rows = np.argmin(closed, axis=0)
@@ -137,6 +153,71 @@ class BackgroundModel:
         total, kept = cv2.countNonZero(closed), int(rows.sum())
         reference = max(total, 0.01 * self._valid_count)
         return rows, g, float(1.0 - (total - kept) / reference)
+
+
+def mask_cells(grid: BedGrid, polygons: list[dict], frame_shape: tuple[int, int], *,
+               file: str, field: str = "video.mask") -> np.ndarray:
+    """The grid cells a static mask covers (module docstring, step 5).
+
+    Each polygon is ``{"px": [[u, v], ...]}`` in pixels (every vertex inside the frame, as a
+    marker's) or ``{"xz_m": [[x, z], ...]}`` in bed coordinates (it may reach past the view, but
+    must overlap it). Cells whose bilinear lookup touches a covered pixel are masked too, so no
+    masked pixel leaks into its neighbours.
+
+    Raises
+    ------
+    ManifestError
+        Naming ``field[i]`` (``video.mask[2].px[0]``): a vertex outside the frame, a polygon of
+        fewer than 3 vertices, not finite, without area, or wholly outside the view.
+    """
+    import cv2
+
+    rows, cols = frame_shape
+    nz, nx = grid.valid.shape
+    in_pixels = np.zeros((rows, cols), np.uint8)
+    in_cells = np.zeros((nz, nx), np.uint8)
+    for i, polygon in enumerate(polygons):
+        keys = [k for k in ("px", "xz_m") if k in polygon]
+        if len(keys) != 1:
+            raise ManifestError(file, f"{field}[{i}]", "give the polygon as px or as xz_m, not "
+                                "both")
+        key = keys[0]
+        where = f"{field}[{i}].{key}"
+        points = np.asarray(polygon[key], dtype=float)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 3:
+            raise ManifestError(file, where, "a polygon needs at least 3 vertices [a, b]")
+        if not np.isfinite(points).all():
+            raise ManifestError(file, where, "vertices must be finite numbers")
+        a, b = points[:, 0], points[:, 1]
+        twice_area = abs(np.dot(a, np.roll(b, 1)) - np.dot(b, np.roll(a, 1)))  # the shoelace
+        if not twice_area > 1e-9 * np.ptp(a) * np.ptp(b):
+            raise ManifestError(file, where, "the polygon has no area (its vertices are on a line)")
+        if key == "px":
+            outside = np.flatnonzero(~((a >= 0) & (a <= cols - 1) & (b >= 0) & (b <= rows - 1)))
+            if outside.size:
+                j = int(outside[0])
+                raise ManifestError(file, f"{where}[{j}]", f"({a[j]:g}, {b[j]:g}) lies outside "
+                                    f"the {cols}x{rows} frame")
+            target, uv = in_pixels, points
+        else:
+            x0, x1 = grid.x_m[0] - grid.step_m / 2, grid.x_m[-1] + grid.step_m / 2
+            z0, z1 = grid.z_m[0] - grid.step_m / 2, grid.z_m[-1] + grid.step_m / 2
+            if a.max() < x0 or a.min() > x1 or b.max() < z0 or b.min() > z1:
+                raise ManifestError(file, where, f"the polygon lies outside the analysed view "
+                                    f"(x {x0:.3f}..{x1:.3f} m, z {z0:.3f}..{z1:.3f} m)")
+            # the grid is the homography's image of the bed: cell (i, j) is at (x_m[j], z_m[i])
+            uv = np.stack([(a - grid.x_m[0]) / grid.step_m, (b - grid.z_m[0]) / grid.step_m], 1)
+            target = in_cells
+        # sub-pixel vertices (4 fractional bits); integer coordinates are cell centres
+        cv2.fillPoly(target, [np.rint(uv * 16).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
+    touching = np.ones((3, 3), np.uint8)
+    masked = cv2.dilate(in_cells, touching).astype(bool)
+    if in_pixels.any():
+        in_pixels = cv2.dilate(in_pixels, touching)
+        u = np.clip(np.rint(grid.map_u), 0, cols - 1).astype(int)
+        v = np.clip(np.rint(grid.map_v), 0, rows - 1).astype(int)
+        masked |= in_pixels[v, u].astype(bool)
+    return masked
 
 
 def material_mask(rows: np.ndarray, n_rows: int) -> np.ndarray:

@@ -27,6 +27,7 @@ from pipeline.video.segment import (
     BackgroundModel,
     BedGrid,
     column_heights,
+    mask_cells,
     material_mask,
     surface_heights,
 )
@@ -65,6 +66,8 @@ def analyse(
     led_roi_px: list[int] | None = None,
     file: str = "video",
     on_frame: Callable[..., None] | None = None,
+    mask: list[dict] | None = None,
+    manifest_file: str = "run.toml",
 ) -> Tracks:
     """Track the flow through every frame of ``source``.
 
@@ -77,11 +80,15 @@ def analyse(
     on_frame : callable, optional
         Called as ``on_frame(index, frame, grid, mask, front_x_m)`` for every analysed frame
         after the background frames (debug overlays); ``mask`` is on the rectified ``grid``.
+    mask : list of dict, optional
+        The manifest's ``video.mask`` polygons (:func:`~pipeline.video.segment.mask_cells`);
+        its errors name ``manifest_file``.
     """
     # one cell per pixel, but none finer than MIN_CELL_M: finer cells tell nothing more about a
     # flow centimetres deep and cost time on large frames
     step = max(1.0 / geometry.pixels_per_metre(x_station_m, 0.5 * z_top_m), MIN_CELL_M)
     grid = BedGrid.covering(geometry, (x_view[0], min(x_view[1], x_barrier_m)), z_top_m, step)
+    masked = mask_cells(grid, mask, geometry.frame_shape, file=manifest_file) if mask else None
     station = np.abs(grid.x_m - x_station_m) <= max(STATION_HALF_WIDTH_M, step)
     station_columns = np.flatnonzero(station)
     face = (grid.x_m >= x_barrier_m - FACE_BAND_M) & (grid.x_m < x_barrier_m)
@@ -100,7 +107,7 @@ def analyse(
             buffered.append((index, rect, led))
             if len(buffered) < BACKGROUND_FRAMES:
                 continue
-            model = BackgroundModel([r for _, r, _ in buffered], grid.valid, grey_scale)
+            model = BackgroundModel([r for _, r, _ in buffered], grid.valid, grey_scale, masked)
             pending, buffered = buffered, []
         else:
             pending = [(index, rect, led)]
