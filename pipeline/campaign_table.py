@@ -121,6 +121,8 @@ def parse_columns(headers: list[str], display: str) -> list[Column]:
                              "log_<name>, or dotted manifest paths such as flume.inclination_deg, "
                              "logs.daq.delimiter, sensors.P1.gain (docs/campaign_table.md)")
         key = ".".join(path)
+        if header in seen.values():
+            raise InputError(display, f"column {header!r}", "appears twice in the header")
         if key in seen:
             raise InputError(display, f"column {header!r}", f"sets {key}, as column {seen[key]!r} does")
         seen[key] = header
@@ -155,7 +157,7 @@ def read_table(path: Path) -> Table:
             continue  # blank lines, the formatted but empty rows below a sheet's data
         for i, cell in enumerate(cells):
             if not is_empty(cell) and (i >= len(headers) or not headers[i]):
-                raise InputError(path, f"row {number}", f"cell {i + 1} has a value but its column no name")
+                raise InputError(path, f"row {number}", f"column {i + 1} has a value but no name in the header")
         rows.append((number, cells))
     return Table(path, headers, rows)
 

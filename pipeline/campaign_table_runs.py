@@ -156,7 +156,8 @@ def _row_entries(data, name: str, values, row_fields, display: str, number: int)
         entries = [by_name.get(n) or {"name": n} for n in listed]
     else:
         entries += [{"name": n} for n in given if n not in by_name]
-    data[name] = entries
+    if entries or name in data:  # no empty list the template did not have: "missing" reads better
+        data[name] = entries
 
 
 def _set_option(entry: dict, key: str, value: Any, given: set[str]) -> None:
@@ -244,9 +245,13 @@ def write_campaign(plans: list[RunPlan], out: Path, table_path: Path, *, files: 
                 (run_dir / name).mkdir() if source.is_dir() else (run_dir / name).touch()
             (run_dir / "run.toml").write_text(texts[plan.run_id], encoding="utf-8")
             try:
-                load_run_manifest(run_dir, Path(scratch), defaults=({}, ""))
+                manifest = load_run_manifest(run_dir, Path(scratch), defaults=({}, ""))
             except ManifestError as exc:
                 raise _row_error(exc, plan, table_path, template) from None
+            if manifest.video_error:  # ingest would drop such a [video]; a new campaign must not
+                display, _, rest = manifest.video_error.partition(": ")
+                field, _, message = rest.partition(": ")
+                raise _row_error(ManifestError(display, field, message), plan, table_path, template)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
