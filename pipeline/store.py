@@ -8,8 +8,10 @@ Layout (format ``flume-run-h5/1``; plain h5py, no pickles; JSON text for nested 
                                   campaign_dir (the campaign folder the run was ingested from)
     /channels/<sensor>     group; attrs: kind, unit, sample_rate_hz (NaN if irregular), dt_s,
                                   t0_s (time of the first sample, s, on the run's time base),
-                                  meta (JSON: manifest metadata and calibration), plus the
-                                  scalar metadata (height_m, area_m2, x_m, gain, offset, log)
+                                  meta (JSON: manifest metadata and calibration; a sensor
+                                  that names a serial: the calibrations.toml entry used, under
+                                  ``calibration``), plus the scalar metadata (height_m,
+                                  area_m2, x_m, gain, offset, log, serial)
                            datasets: values (float64, in ``unit``), time_s (only if irregular)
     /sources/<log>         attrs: file, sha256, size_bytes, mtime_ns, format, reader,
                                   header (JSON), flags (JSON list)
@@ -44,7 +46,8 @@ from pipeline.run import Channel, Run, Source
 
 FORMAT = "flume-run-h5/1"
 _TMP_MARK = ".tmp-"
-_SCALAR_META = ("height_m", "area_m2", "x_m", "gain", "offset", "log", "source_channel", "manifest_unit")
+_SCALAR_META = ("height_m", "area_m2", "x_m", "gain", "offset", "log", "source_channel",
+                "manifest_unit", "serial")
 
 
 def run_path(out_dir: Path, run_id: str) -> Path:

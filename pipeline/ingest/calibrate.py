@@ -1,8 +1,10 @@
 """Calibration and time alignment of a run's raw logs.
 
-* Engineering value = gain * raw + offset (the manifest's gain/offset, in the manifest's unit),
-  converted to SI (kPa -> Pa, kN -> N); a ``barrier_force`` load cell becomes a pressure,
-  force / area_m2. All three factors are folded into one gain applied by
+* Engineering value = gain * raw + offset (the manifest's gain/offset, in the manifest's unit;
+  for a sensor that names a serial, those of its calibrations.toml entry, filled in when the
+  manifest is loaded: :mod:`pipeline.calibrations`, whose record of the entry goes into the
+  channel's meta), converted to SI (kPa -> Pa, kN -> N); a ``barrier_force`` load cell becomes a
+  pressure, force / area_m2. All three factors are folded into one gain applied by
   :meth:`RawChannel.calibrated`, the only place a gain is applied.
 * Time zero: the step of the log's trigger sensor (50 % level crossing, interpolated between
   samples). A log without a trigger is put on the run's time base through the absolute start

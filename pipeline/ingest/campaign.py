@@ -2,10 +2,11 @@
 
 A run that fails (bad manifest, unreadable log, missing channel) is reported with its message and
 leaves its earlier output, and every other run, untouched. Ingest is incremental: a run whose
-input fingerprint (merged manifest, sha256 of every raw file, package version, ingest options)
-matches the one stored in its ``.h5`` is skipped. Hashing a large log costs about as much as
-reading it, so, as git's index does, a file whose size and mtime match those recorded in the
-``.h5`` keeps its recorded sha256; any other file is hashed (in a thread, alongside the read).
+input fingerprint (merged manifest, with the calibrations its sensors take from
+calibrations.toml; sha256 of every raw file, package version, ingest options) matches the one
+stored in its ``.h5`` is skipped. Hashing a large log costs about as much as reading it, so, as
+git's index does, a file whose size and mtime match those recorded in the ``.h5`` keeps its
+recorded sha256; any other file is hashed (in a thread, alongside the read).
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.calibrations import fingerprint_view
 from pipeline.errors import InputError, UsageError, isolated, os_error_text
 from pipeline.ingest.calibrate import calibrate_logs
 from pipeline.ingest.registry import LogSpec, read_log
@@ -306,7 +308,7 @@ def _size_and_mtime(path: Path) -> tuple[int, int]:
 def _fingerprint(manifest: Manifest, hashes: dict[str, str]) -> str:
     text = json.dumps(
         {
-            "manifest": manifest.data,
+            "manifest": fingerprint_view(manifest.data),
             "sources": hashes,
             "package_version": __version__,
             "ingest_options": INGEST_OPTIONS_VERSION,
