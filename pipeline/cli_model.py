@@ -11,7 +11,14 @@ import math
 import sys
 from pathlib import Path
 
-from pipeline.cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, non_negative, positive
+from pipeline.cli_common import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    EXIT_USAGE,
+    existing_dir,
+    non_negative,
+    positive,
+)
 
 #: Most rows a ``model runup`` table may have (the product of the value lists).
 MAX_TABLE_ROWS = 1_000_000
@@ -120,11 +127,15 @@ def register(subparsers) -> argparse.ArgumentParser:
         "model is compared with the quantity it predicts.",
     )
     fit.add_argument("out", type=Path, metavar="OUT", help="output folder holding results.csv")
-    fit.add_argument("--k", type=positive, default=1.0, metavar="VALUE",
-                     help="earth-pressure coefficient of every model (start value with --fit-k; default 1)")
-    fit.add_argument("--fit-k", action="store_true", help="fit k as well as alpha_u")
-    fit.add_argument("--density-ratio", type=positive, default=1.0, metavar="VALUE",
-                     help="rho1/rho0 for eq. 5 (default 1)")
+    fit.add_argument("--campaign", type=existing_dir, default=None, metavar="CAMPAIGN",
+                     help="take k, rho1/rho0 and fit_k from CAMPAIGN/campaign.toml [model] "
+                     "(as `pipeline run` does); the options below win")
+    fit.add_argument("--k", type=positive, default=None, metavar="VALUE",
+                     help="earth-pressure coefficient of every model (start value with --fit-k; "
+                     "default: the campaign's, else 1)")
+    fit.add_argument("--fit-k", action="store_true", default=None, help="fit k as well as alpha_u")
+    fit.add_argument("--density-ratio", type=positive, default=None, metavar="VALUE",
+                     help="rho1/rho0 for eq. 5 (default: the campaign's, else 1)")
     fit.add_argument("--alpha-u", type=non_negative, default=None, metavar="VALUE",
                      help="do not fit: use this alpha_u for comparison.csv")
     fit.set_defaults(handler=_cmd_fit)
@@ -175,65 +186,28 @@ def _cmd_runup(args) -> int:
 
 
 def _cmd_fit(args) -> int:
-    from pipeline.analytical.calibration import fit_alpha_u
-    from pipeline.analytical.tables import (
-        comparison_table,
-        numeric_column,
-        open_fraction,
-        read_dem_results,
-        read_results,
-        write_comparison_csv,
+    import dataclasses
+
+    from pipeline.analytical.campaign_fit import (
+        ModelSettings,
+        campaign_model_settings,
+        fit_campaign,
     )
+    from pipeline.errors import InputError
 
     try:
-        results = read_results(args.out)
-    except FileNotFoundError as exc:
+        settings = campaign_model_settings(args.campaign) if args.campaign else ModelSettings()
+        given = {name: value for name, value in (("earth_pressure_k", args.k), ("density_ratio", args.density_ratio),
+                                                 ("fit_k", args.fit_k)) if value is not None}
+        if given:
+            settings = dataclasses.replace(settings, **given, source="the command line" if not args.campaign
+                                           else f"{settings.source} and the command line")
+        result = fit_campaign(args.out, settings, alpha_u=args.alpha_u)
+    except InputError as exc:
         print(f"pipeline model fit: {exc}", file=sys.stderr)
         return EXIT_RUN_FAILED
-    results_csv = Path(args.out) / "results.csv"
-    k = args.k
-    if args.alpha_u is not None:
-        alpha_u = args.alpha_u
-        print(f"alpha_u = {alpha_u:g} (given, not fitted); k = {k:g}; rho1/rho0 = {args.density_ratio:g}")
-    else:
-        if "shock_depth_ratio" not in results:
-            print(f"pipeline model fit: {results_csv} has no column shock_depth_ratio (the "
-                  "measured h1/h0 to fit on); give --alpha-u to write comparison.csv without a fit",
-                  file=sys.stderr)
-            return EXIT_RUN_FAILED
-        try:
-            fit = fit_alpha_u(numeric_column(results, "froude"), open_fraction(results),
-                              numeric_column(results, "shock_depth_ratio"), k=k,
-                              density_ratio=args.density_ratio, fit_k=args.fit_k)
-        except ValueError as exc:
-            print(f"pipeline model fit: {results_csv}: {exc}", file=sys.stderr)
-            return EXIT_RUN_FAILED
-        alpha_u, k = fit.alpha_u, fit.k
-        print(_describe_fit(fit, args.fit_k, args.density_ratio, len(results)))
-        if fit.inadmissible.any() and "run_id" in results:
-            ids = ", ".join(results["run_id"].astype(str)[fit.inadmissible])
-            print(f"  no upstream shock at the optimum (Fr above the Froude limit): {ids}")
-    table = comparison_table(results, alpha_u=alpha_u, k=k, density_ratio=args.density_ratio,
-                             dem_results=read_dem_results(args.out))
-    path = write_comparison_csv(table, Path(args.out) / "comparison.csv")
-    print(f"wrote {path} ({len(table)} runs)")
+    for line in result.lines:
+        print(line)
+    print(f"wrote {result.path} ({result.n_runs} runs)" if result.written
+          else f"{result.path}: unchanged ({result.n_runs} runs)")
     return EXIT_OK
-
-
-def _describe_fit(fit, fit_k: bool, density_ratio: float, n_runs: int) -> str:
-    level = f"{100 * fit.confidence:g} %"
-    fixed = "" if fit_k else f", k = {fit.k:g}"
-    lines = [f"fit of eq. 5 to the shock-depth ratios of {fit.n_points} of {n_runs} runs "
-             f"(rho1/rho0 = {density_ratio:g}{fixed}):",
-             f"  alpha_u = {fit.alpha_u:.4g} ± {fit.alpha_u_se:.2g} (standard error), "
-             f"{level} CI [{fit.alpha_u_ci[0]:.4g}, {fit.alpha_u_ci[1]:.4g}]"]
-    if fit_k:
-        lines.append(f"  k = {fit.k:.4g} ± {fit.k_se:.2g} (standard error), "
-                     f"{level} CI [{fit.k_ci[0]:.4g}, {fit.k_ci[1]:.4g}]")
-    lines.append(f"  rms residual of H: {fit.rms_residual:.3g}; runs without an upstream shock at "
-                 f"the optimum: {int(fit.inadmissible.sum())}")
-    lines.append("  maximum relative deviation of the momentum model vs the data: "
-                 f"{100 * fit.max_relative_deviation:.1f} % (reference paper: < 15.6 % vs its DEM)")
-    if not fit.success or "bound" in fit.message or "determine" in fit.message:
-        lines.append(f"  note: {fit.message}")
-    return "\n".join(lines)

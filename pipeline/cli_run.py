@@ -107,8 +107,8 @@ def cmd_run(args) -> int:
     # a run's failure, of any kind, is that run's outcome (listed below); a bad --scheduler
     # address is refused where it is parsed, an unreachable cluster stops the DEM stage alone
     for stage in result.stages:
-        if stage.name == "report":
-            print(f"report: {stage.status} ({stage.note})" if stage.note else f"report: {stage.status}")
+        if stage.name in ("model", "report"):  # campaign-wide steps: a status, no per-run outcomes
+            print(f"{stage.name}: {stage.status} ({stage.note})" if stage.note else f"{stage.name}: {stage.status}")
         else:
             if stage.outcomes or stage.status != "failed":
                 summary(stage.name, stage.outcomes)

@@ -33,7 +33,7 @@ CAMPAIGN_SCHEMA = "flume-campaign-1"
 RUN_FILE = "run.toml"
 CAMPAIGN_FILE = "campaign.toml"
 # keys of campaign.toml that describe the campaign itself and are not run defaults
-_CAMPAIGN_ONLY = ("schema", "campaign")
+_CAMPAIGN_ONLY = ("schema", "campaign", "model")
 _BOUNDS = {
     "exclusiveMinimum": "greater than",
     "minimum": "at least",

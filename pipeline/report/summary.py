@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from pipeline.analytical.tables import open_fraction
 from pipeline.report import figures
 from pipeline.report.document import BulletList, Figure, Paragraph, Section, Table
 from pipeline.report.formatting import format_number, results_rows
@@ -169,6 +170,23 @@ def _deviation_text(inputs: CampaignInputs, params: figures.ModelParameters) -> 
         return "No run has both a measured h1/h0 and an eq. 5 solution."
     deviation = np.abs(momentum[ok] - shock[ok]) / shock[ok]
     within = int((deviation <= figures.PAPER_DEVIATION).sum())
-    return (f"Eq. 5 ({params.text()}) against the measured h1/h0 of {int(ok.sum())} runs: largest relative "
+    text = (f"Eq. 5 ({params.text()}) against the measured h1/h0 of {int(ok.sum())} runs: largest relative "
             f"deviation {100 * deviation.max():.1f} %, {within} of {int(ok.sum())} within ±15.6 % "
             "(the reference paper's bound against its DEM).")
+    return f"{text} {_worst_run_text(inputs.results, ok, deviation)}"
+
+
+def _worst_run_text(results, ok: np.ndarray, deviation: np.ndarray) -> str:
+    """One sentence on the run eq. 5 misses most, and what its deviation can and cannot mean."""
+    worst = int(np.flatnonzero(ok)[int(np.argmax(deviation))])
+    run = str(results["run_id"].iloc[worst]) if "run_id" in results else f"row {worst + 1}"
+    b = open_fraction(results)[worst]
+    if not np.isfinite(b) or b == 0:  # a check dam: nothing in eq. 5 was fitted to it
+        return (f"The largest is {run}, a check dam: there eq. 5 has no free parameter (alpha_u does "
+                "not enter at B = 0), so its deviation tests k and ρ1/ρ0, not the fit.")
+    if deviation.max() <= figures.PAPER_DEVIATION:
+        return (f"The largest is {run} (B = {b:.2f}): within the scatter the paper reports, so eq. 5 "
+                "with these constants describes the campaign.")
+    return (f"The largest is {run} (B = {b:.2f}): beyond the paper's bound, so at these constants the "
+            "campaign's depth behind the shock does not follow eq. 5 (other k or ρ1/ρ0, or a flow "
+            "too short for a steady shock, can explain it).")

@@ -2,8 +2,8 @@
 
 Order: take the lock (:mod:`.lock`; a stale lock of a killed run is taken over and logged),
 remove the temporaries killed writers left, ingest, reduce, the added per-run stages (the DEM
-replicate will be one, :class:`~pipeline.scheduled.stages.Stage`), then the report when
-anything it reads changed (:mod:`.state`). Each run and stage is logged (:mod:`.logs`).
+replicate is one, :class:`~pipeline.scheduled.stages.Stage`), the model fit
+(``comparison.csv``), then the report when anything it reads changed (:mod:`.state`). Each run and stage is logged (:mod:`.logs`).
 
 Recovery: every output is written to a hidden temporary and renamed into place
 (:mod:`pipeline.store`, the tables, the report), and every stage is incremental, so a run
@@ -31,6 +31,7 @@ from pipeline.scheduled.stages import (
     Stage,
     StageResult,
     run_ingest,
+    run_model,
     run_per_run_stage,
     run_report,
 )
@@ -205,6 +206,7 @@ def run_campaign(
             summary.stages.append(run_ingest(campaign, out, only, force, log, progress))
             for stage in (REDUCE, *stages):
                 summary.stages.append(run_per_run_stage(stage, out, only, force, log, progress))
+            summary.stages.append(run_model(campaign, out, log))
             if report:
                 failures = {o.run_id: f"{name}: {o.message}" for name, o in summary.failed}
                 summary.stages.append(run_report(campaign, out, failures, force, log, steps))

@@ -34,7 +34,8 @@ class StageResult:
     wrote : bool
         Whether the stage changed anything in OUT.
     status : str
-        For the report: ``built``, ``unchanged`` or ``failed``; else ``ran``, or ``failed``
+        For the report: ``built``, ``unchanged`` or ``failed``; for the model step (the fit):
+        ``fitted``, ``unchanged``, ``skipped`` or ``failed``; else ``ran``, or ``failed``
         when the stage stopped as a whole (its note says why).
     note : str
         What to tell the user beyond the outcomes (e.g. why the report was skipped).
@@ -47,6 +48,7 @@ class StageResult:
     status: str = "ran"
     note: str = ""
     seconds: float = 0.0
+    lines: list[str] = field(default_factory=list)  # more to show than the note (the fit)
 
     @property
     def failed(self) -> list[RunOutcome]:
@@ -146,6 +148,42 @@ def run_per_run_stage(stage: Stage, out: Path, only, force: bool, log: RunLog,
 
 #: reduce, as a per-run stage
 REDUCE = Stage("reduce", reduce_campaign)
+
+
+def run_model(campaign: Path, out: Path, log: RunLog) -> StageResult:
+    """Fit eq. 5 to ``OUT/results.csv`` with the campaign's ``[model]`` constants and write
+    ``OUT/comparison.csv`` (:mod:`pipeline.analytical.campaign_fit`), so the report has it.
+
+    Status ``fitted`` (comparison.csv changed), ``unchanged``, ``skipped`` (nothing to fit: no
+    results, or no run with a measured h1/h0; not a failure, a campaign without video has
+    none) or ``failed`` (campaign.toml invalid, or a defect; the earlier comparison.csv stays).
+    """
+    from pipeline.analytical.campaign_fit import campaign_model_settings, fit_campaign
+    start = time.perf_counter()
+    result = StageResult("model")
+    if not (out / "results.csv").is_file():
+        result.status, result.note = "skipped", "no results.csv to fit (no run reduced)"
+    else:
+        settings, error = isolated(lambda: campaign_model_settings(campaign), stage="model", run_id="-",
+                                   out_dir=out)
+        if error:
+            result.status, result.note = "failed", error
+        else:
+            fitted, error = isolated(lambda: fit_campaign(out, settings), stage="model", run_id="-",
+                                     out_dir=out)
+            if error:
+                nothing = "shock_depth_ratio" in error
+                result.status = "skipped" if nothing else "failed"
+                result.note = f"nothing to fit: {error}" if nothing else f"{error}; the earlier comparison.csv, if any, is kept"
+            else:
+                result.status = "fitted" if fitted.written else "unchanged"
+                result.wrote = fitted.written
+                first = next((line for line in fitted.lines if "alpha_u =" in line), "").strip()
+                result.note = f"{first}; {fitted.path.name} {'written' if fitted.written else 'unchanged'}"
+                result.lines = fitted.lines
+    result.seconds = time.perf_counter() - start
+    log.event("model", "-", result.status, result.note, result.seconds)
+    return result
 
 
 def run_report(campaign: Path, out: Path, failures: dict[str, str], force: bool, log: RunLog,

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.analytical.momentum import momentum_runup
 from pipeline.physics import G_M_S2, froude_number, mixture_density
 from pipeline.synthetic import signals as sg
 from pipeline.synthetic import video as sv
@@ -64,6 +65,14 @@ FORMATS = ("tdms", "lvm", "delimited")
 
 #: Flow-through speed ratio alpha_u = u2/u0 in the slits (paper eq. 3-5).
 OUTFLOW_RATIO = 0.6
+#: Earth-pressure coefficient k of eq. 5 behind the reflected shock: the deposit is pushed
+#: together along the flume, so the passive Rankine value Kp = (1 + sin 30)/(1 - sin 30) = 3.
+#: Stated in campaign.toml ([model] earth_pressure_k) so that the campaign's fit uses it.
+SHOCK_EARTH_PRESSURE_K = 3.0
+#: Relative scatter (uniform, +-) of the depth behind the shock about eq. 5.
+SHOCK_DEPTH_SCATTER = 0.03
+#: The plateau behind the shock lasts at least this long at the station before draining, s.
+SHOCK_PLATEAU_S = 0.25
 #: At-rest earth pressure coefficient of the drained skeleton, K0 = 1 - sin(30 deg).
 K0 = 0.5
 #: Runup R = RUNUP_FACTOR (alpha2/alpha1) (Fr/3.5)^(1/3) h, see :func:`_runup_ratio`.
@@ -342,11 +351,14 @@ def _depth_history(rng: np.random.Generator, front: sg.Front, h: float, froude: 
                    band: float, settle_end: float) -> tuple[sg.DepthHistory, float]:
     """Depth at the station (surge, reflected shock, drainage) and the shock speed, m/s.
 
-    h1/h ~ 1.9-2.2, growing with Fr and falling with the open fraction B; the shock speed from
-    the mass balance across it (paper eq. 3). The face runup is 2-3 times h1, as README
-    Reduction expects of short unsteady surges.
+    The depth behind the shock follows the momentum approach: h1/h = eq. 5 at Fr, B,
+    alpha_u = :data:`OUTFLOW_RATIO` and k = :data:`SHOCK_EARTH_PRESSURE_K` (rho1 = rho0), times
+    1 + U(-3 %, 3 %) of measurement scatter, so a fit of eq. 5 to the campaign has a known
+    answer (README, the example's truth). The shock speed follows from the mass balance across
+    it (paper eq. 3). The face runup stays above h1 (1.2-1.8 h1 on the example).
     """
-    h1 = h * (1.9 + 0.2 * (froude - 3.0)) * (1.0 - 0.3 * open_fraction) * (1.0 + rng.uniform(-0.03, 0.03))
+    ratio = momentum_runup(froude, open_fraction, OUTFLOW_RATIO, k=SHOCK_EARTH_PRESSURE_K)
+    h1 = h * float(ratio) * (1.0 + rng.uniform(-SHOCK_DEPTH_SCATTER, SHOCK_DEPTH_SCATTER))
     speed = sg.shock_speed(front.velocity_m_s, h, h1, open_fraction, OUTFLOW_RATIO)
     t_s = sg.passage_time(STATION_X_M, front)
     t_shock = front.arrival_time_s + (BARRIER_X_M - STATION_X_M) / speed
@@ -359,7 +371,7 @@ def _depth_history(rng: np.random.Generator, front: sg.Front, h: float, froude: 
         shock_depth_m=h1,
         shock_rise_s=0.015,
         residual_depth_m=h1 * (0.85 - 0.35 * band),
-        drain_start_s=settle_end,
+        drain_start_s=max(settle_end, t_shock + SHOCK_PLATEAU_S),
         drain_time_s=0.6,
     )
     return depth, speed
@@ -630,6 +642,10 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
         "depth_history": {
             "rule": "h = h_max (xi e^(1-xi))^q, xi = (t - t_s)/tau, until the shock; smoothstep to h1 "
                     "over shock_rise_s; smoothstep down to residual_depth_m from drain_start_s",
+            "shock_depth_rule": "h1/h = eq. 5 at the run's Fr and B with alpha_u = outflow_velocity_ratio, "
+                                "k = earth_pressure_k, rho1/rho0 = 1, times 1 + U(-scatter, +scatter)",
+            "earth_pressure_k": SHOCK_EARTH_PRESSURE_K,
+            "scatter": SHOCK_DEPTH_SCATTER,
             "station_x_m": STATION_X_M,
             "front_passage_s": depth.front_passage_s,
             "peak_time_s": depth.peak_time_s,
@@ -856,6 +872,8 @@ def campaign_toml() -> str:
         _toml_table("[material]", {"solid_density_kg_m3": SOLID_DENSITY_KG_M3,
                                    "fluid_density_kg_m3": FLUID_DENSITY_KG_M3, "d_max_m": D_MAX_M}),
         _toml_table("[barrier]", {"x_m": BARRIER_X_M, "height_m": BARRIER_HEIGHT_M}),
+        "# eq. 5's closure constant, used by the campaign's fit of alpha_u (`pipeline run`)",
+        _toml_table("[model]", {"earth_pressure_k": SHOCK_EARTH_PRESSURE_K}),
     ])
 
 

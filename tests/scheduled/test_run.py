@@ -26,6 +26,7 @@ def test_cold_then_warm_run(example_campaign, tmp_path, capsys):
     assert (out / "report" / "index.html").is_file()
     cold = capsys.readouterr().out
     assert f"{len(RUNS)} runs redone" in cold and "report built" in cold
+    assert "model: fitted (alpha_u = " in cold and (out / "comparison.csv").is_file()  # the report's input
     before = _mtimes(out)
 
     assert cli.main(["run", str(example_campaign), "--out", str(out)]) == 0
@@ -47,7 +48,8 @@ def test_changed_run_is_redone_alone_and_report_goes_stale(campaign_copy, tmp_pa
     manifest.write_text(manifest.read_text().replace('notes = "', 'notes = "edited; '))
     fingerprint = report_fingerprint(out, {})
     again = run_campaign(campaign_copy, out, report=False)
-    ingest, reduce = again.stages
+    ingest, reduce, model = again.stages
+    assert model.name == "model" and model.status in ("fitted", "unchanged")
     assert {o.run_id: o.status for o in ingest.outcomes}[RUNS[1]] == "done"
     assert sum(o.status == "done" for o in ingest.outcomes) == 1
     assert sum(o.status == "done" for o in reduce.outcomes) == 1
@@ -79,7 +81,7 @@ def test_added_stage_hook_is_run_and_logged(example_campaign, tmp_path):
 
     out = tmp_path / "out"
     result = run_campaign(example_campaign, out, stages=[Stage("dem", dem_like)], report=False)
-    assert [s.name for s in result.stages] == ["ingest", "reduce", "dem"]
+    assert [s.name for s in result.stages] == ["ingest", "reduce", "dem", "model"]  # the fit sees the DEM
     assert seen == [(None, False)] and result.exit_code == 1
     assert [(stage, o.run_id) for stage, o in result.failed] == [("dem", RUNS[-1])]
     assert f"\tdem\t{RUNS[-1]}\tfailed\t" in log_text(out)
@@ -197,3 +199,14 @@ def test_the_summary_never_says_nothing_to_do_when_runs_failed(tmp_path):
     again = run_campaign(campaign, tmp_path / "out", report=False)
     for result in (first, again):  # nothing was written, but this is no "nothing to do"
         assert result.text() == "0 runs redone, 0 unchanged; 1 run failed: BAD; exit 1"
+
+
+def test_without_video_the_fit_is_skipped_not_failed(tmp_path, capsys):
+    from pipeline.synthetic.campaign import write_example_campaign
+
+    campaign = tmp_path / "campaign"
+    write_example_campaign(campaign, runs=RUNS[:1], video=False)
+    result = run_campaign(campaign, tmp_path / "out", report=False)
+    model = result.stages[-1]
+    assert model.name == "model" and model.status == "skipped" and "shock_depth_ratio" in model.note
+    assert result.exit_code == 0 and not (tmp_path / "out" / "comparison.csv").exists()

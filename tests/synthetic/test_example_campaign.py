@@ -50,7 +50,7 @@ def _merge(defaults: dict, run: dict) -> dict:
 def _manifest(root: Path, run_id: str) -> dict:
     defaults = tomllib.loads((root / "campaign.toml").read_text("utf-8"))
     run = tomllib.loads((root / run_id / "run.toml").read_text("utf-8"))
-    return _merge({k: v for k, v in defaults.items() if k != "schema"}, run)
+    return _merge({k: v for k, v in defaults.items() if k not in ("schema", "model")}, run)  # campaign-only tables
 
 
 # --------------------------------------------------------------------------------------------

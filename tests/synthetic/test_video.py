@@ -113,8 +113,12 @@ def test_the_reflected_shock_runs_upstream_at_the_shock_speed_to_the_plateau(pla
     x = np.array([2.0, 2.2, 2.3, 2.4])
     t_sh = sv.shock_times(x, flow)
     assert np.allclose(np.diff(t_sh) / np.diff(x), -1.0 / plan.extra["shock_speed_m_s"], rtol=1e-12)
-    behind = sv.flow_height(x, t_sh + 2.0 * plan.depth.shock_rise_s, flow)
-    assert np.allclose(behind, plan.depth.shock_depth_m, rtol=1e-12)  # the plateau h1 before draining
+    after = t_sh + 2.0 * plan.depth.shock_rise_s
+    early = after < plan.depth.drain_start_s  # where the shock passes before the deposit drains
+    assert early[1:].all() and not early[0]  # the slow shock reaches x = 2.0 m only while draining
+    behind = sv.flow_height(x, after, flow)
+    assert np.allclose(behind[early], plan.depth.shock_depth_m, rtol=1e-12)  # the plateau h1
+    assert behind[0] < plan.depth.shock_depth_m
     # the material stops behind the shock; its displacement is the time integral of its speed
     t = np.linspace(0.0, t_sh[0] + 0.2, 20001)
     disp = sv.material_displacement(x[0], t, flow)
