@@ -236,6 +236,10 @@ def load_run_manifest(
     _cross_check(data, run_dir, campaign_dir, display, problems)
     video_error = video_error or _split_video_problems(data, problems, display)
     problems.raise_if_any()
+    # sensors that name a serial take their gain from calibrations.toml (it builds on this module)
+    from pipeline.calibrations import resolve_serials
+
+    resolve_serials(data, campaign_dir, display)
 
     text = f"# --- {CAMPAIGN_FILE} ---\n{campaign_text}\n# --- {display} ---\n{run_text}" if campaign_text else run_text
     return Manifest(run_id=data["run_id"], path=path, campaign_dir=campaign_dir, data=data, text=text,
