@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.campaign_table import FRIENDLY, NAMED, split_path
+from pipeline.campaign_table_runs import NO_VIDEO
 from pipeline.errors import UsageError
 
 _BY_PATH = {dotted: name for name, dotted in FRIENDLY.items()}
@@ -86,6 +87,9 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     friendly = [FRIENDLY[n] for n in FRIENDLY if FRIENDLY[n] in order and n not in ("video",)]
     files = [k for k in order if k.startswith("logs.") and k.endswith(".file")]
     files += ["video.file"] if "video.file" in order else []
+    if "video.file" in order:  # a run without video says so, else the template's would stand
+        for flat in flats:
+            flat.setdefault("video.file", NO_VIDEO)
     lists = [k for k in NAMED if k in order and differs(k)]
     chosen = list(dict.fromkeys(friendly + files + lists))
     chosen += [k for k in order if k not in chosen and k not in NAMED and differs(k)]

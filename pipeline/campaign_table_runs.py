@@ -34,6 +34,9 @@ from pipeline.campaign_table import (
 )
 from pipeline.errors import InputError, ManifestError, UsageError
 
+#: the video cell of a run without video (the template's [video] is left out)
+NO_VIDEO = "none"
+
 
 @dataclass
 class RunPlan:
@@ -59,6 +62,9 @@ def load_template(path: Path | None) -> dict[str, Any]:
     if not Path(path).is_file():
         raise UsageError(f"template {path}: no such file")
     data, _ = load_toml(Path(path), str(path))
+    if data.get("schema") == "flume-campaign/1":  # a campaign.toml serves as well: its own
+        run_fields = raw_schema.load("flume-run-1")["properties"]  # tables are not run fields
+        data = {k: v for k, v in data.items() if k in run_fields}
     return data
 
 
@@ -104,6 +110,18 @@ def _plan_row(number, cells, columns, template, table_path: Path) -> RunPlan:
     row_fields = {key: v for key, (c, v) in values.items() if c.kind == "field"}
     for name in NAMED:
         _row_entries(data, name, values, row_fields, display, number)
+    if "logs" in values and "sensors" not in values and "sensors" in data:
+        # a log the row leaves out takes the template's sensors on it along
+        kept = {log.get("name") for log in data.get("logs", [])}
+        data["sensors"] = [s for s in data["sensors"] if s.get("log") in kept]
+    if str(row_fields.get("video.file", "")).lower() == NO_VIDEO:  # a test filmed by no camera
+        others = [values[k][0].header for k in row_fields if k.startswith("video.") and k != "video.file"]
+        if others:
+            raise InputError(display, f"row {number}, column {others[0]!r}",
+                             f"gives a video field, but column {values['video.file'][0].header!r} "
+                             f"says {NO_VIDEO!r}")
+        del row_fields["video.file"]
+        data.pop("video", None)
     for key, value in row_fields.items():
         path = split_path(key)
         if path[0] in NAMED:
@@ -222,22 +240,39 @@ def _manifest_field(data, path: tuple[str, ...]) -> str:
 
 
 def write_campaign(plans: list[RunPlan], out: Path, table_path: Path, *, files: str = "link",
-                   template: Path | None = None) -> None:
-    """Validate every run, then write CAMPAIGN in a hidden folder beside it and rename it in."""
+                   template: Path | None = None, campaign_files: list[Path] = ()) -> None:
+    """Validate every run, then write CAMPAIGN in a hidden folder beside it and rename it in.
+
+    ``campaign_files`` (a campaign.toml, a calibrations.toml) are copied to CAMPAIGN's top and
+    take part in the validation, as they will in every later command.
+    """
     import tomli_w
 
-    from pipeline.manifest import load_run_manifest
+    from pipeline.manifest import CAMPAIGN_FILE, load_campaign_defaults, load_run_manifest
 
     out = Path(out)
     if files not in FILE_MODES:
         raise UsageError(f"--files must be one of {', '.join(FILE_MODES)}, not {files!r}")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UsageError(f"{out} exists and is not empty: give a new folder (nothing is overwritten)")
+    tops = {}
+    for path in map(Path, campaign_files):
+        if not path.is_file():
+            raise UsageError(f"--campaign-file {path}: no such file")
+        if path.name in tops or path.name in {plan.run_id for plan in plans}:
+            raise UsageError(f"--campaign-file {path}: another file or run of the campaign is named {path.name!r}")
+        tops[path.name] = path
     texts = {}
     for plan in plans:
         source = f"row {plan.row} of {table_path.name}" + (f" over {Path(template).name}" if template else "")
         texts[plan.run_id] = f"# written by `pipeline campaign from-table` from {source}\n" + tomli_w.dumps(plan.data)
     with tempfile.TemporaryDirectory(prefix="campaign-check-") as scratch:
+        for name, path in tops.items():
+            shutil.copy(path, Path(scratch) / name)
+        try:
+            defaults = load_campaign_defaults(Path(scratch))
+        except ManifestError as exc:  # named as the user knows it
+            raise InputError(tops.get(CAMPAIGN_FILE, CAMPAIGN_FILE), exc.field, exc.message) from None
         for plan in plans:  # empty stand-ins for the raw files: the loader only looks them up
             run_dir = Path(scratch) / plan.run_id
             run_dir.mkdir()
@@ -245,8 +280,10 @@ def write_campaign(plans: list[RunPlan], out: Path, table_path: Path, *, files: 
                 (run_dir / name).mkdir() if source.is_dir() else (run_dir / name).touch()
             (run_dir / "run.toml").write_text(texts[plan.run_id], encoding="utf-8")
             try:
-                manifest = load_run_manifest(run_dir, Path(scratch), defaults=({}, ""))
+                manifest = load_run_manifest(run_dir, Path(scratch), defaults=defaults)
             except ManifestError as exc:
+                if Path(exc.file).name in tops:  # calibrations.toml, say: not the row's fault
+                    raise InputError(tops[Path(exc.file).name], exc.field, exc.message) from None
                 raise _row_error(exc, plan, table_path, template) from None
             if manifest.video_error:  # ingest would drop such a [video]; a new campaign must not
                 display, _, rest = manifest.video_error.partition(": ")
@@ -258,6 +295,8 @@ def write_campaign(plans: list[RunPlan], out: Path, table_path: Path, *, files: 
     except OSError as exc:
         raise UsageError(f"{out}: cannot be written ({exc.strerror or exc})") from None
     try:
+        for name, path in tops.items():
+            shutil.copy(path, staging / name)
         for plan in plans:
             run_dir = staging / plan.run_id
             run_dir.mkdir()
@@ -302,7 +341,7 @@ def _row_error(exc: ManifestError, plan: RunPlan, table_path: Path, template: Pa
 
 
 def campaign_from_table(table: Path, out: Path, *, template: Path | None = None,
-                        files: str = "link") -> list[RunPlan]:
+                        files: str = "link", campaign_files: list[Path] = ()) -> list[RunPlan]:
     """Read TABLE, build and validate every run over TEMPLATE, write CAMPAIGN OUT (all or nothing)."""
     if files not in FILE_MODES:
         raise UsageError(f"--files must be one of {', '.join(FILE_MODES)}, not {files!r}")
@@ -310,5 +349,6 @@ def campaign_from_table(table: Path, out: Path, *, template: Path | None = None,
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UsageError(f"{out} exists and is not empty: give a new folder (nothing is overwritten)")
     plans = plan_runs(read_table(table), load_template(template))
-    write_campaign(plans, out, Path(table), files=files, template=template)
+    write_campaign(plans, out, Path(table), files=files, template=template,
+                   campaign_files=campaign_files)
     return plans

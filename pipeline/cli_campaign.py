@@ -49,6 +49,10 @@ def register(subparsers) -> argparse.ArgumentParser:
     from_table.add_argument("--template", type=Path, metavar="RUN_TOML",
                             help="a run.toml giving what the table does not (`pipeline campaign "
                             "table --template` makes one from a campaign)")
+    from_table.add_argument("--campaign-file", dest="campaign_files", type=Path, action="append",
+                            default=[], metavar="FILE",
+                            help="copy FILE (campaign.toml, calibrations.toml) to CAMPAIGN's top; "
+                            "the runs are validated with it (repeatable)")
     from_table.add_argument("--files", choices=("link", "copy"), default="link",
                             help="link: hard links, copies where a link cannot be made (default); "
                             "copy: always copy")
@@ -84,7 +88,8 @@ def cmd_from_table(args) -> int:
     from pipeline.errors import InputError
 
     try:
-        plans = campaign_from_table(args.table, args.campaign_out, template=args.template, files=args.files)
+        plans = campaign_from_table(args.table, args.campaign_out, template=args.template,
+                                    files=args.files, campaign_files=args.campaign_files)
     except InputError as exc:
         print(f"pipeline campaign from-table: {exc} (nothing written)", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -102,6 +107,9 @@ def cmd_table(args) -> int:
     out = args.table_out
     if out is not None and out.suffix.lower() not in (".csv", ".xlsx"):
         raise UsageError(f"{out}: a table is written as .csv or .xlsx")
+    for path in (out, args.template_out):  # a campaign is only ever read
+        if path is not None and path.resolve().is_relative_to(args.campaign.resolve()):
+            raise UsageError(f"{path}: write it outside the campaign folder (it is only ever read)")
     try:
         table = campaign_table(args.campaign, out.parent if out is not None else Path.cwd())
     except InputError as exc:

@@ -230,3 +230,63 @@ def test_usage_errors(lab, tmp_path, capsys):
     assert main(["campaign", "table", str(lab), "--out", str(tmp_path / "t.txt")]) == 2
     assert "Traceback" not in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_logs_and_video_left_out(lab, tmp_path):
+    """A row's logs column leaves a log out (its sensors go along); video 'none' drops [video]."""
+    rows = rows_of(row(logs="daq", video="none"))
+    out = tmp_path / "new"
+    assert main(["campaign", "from-table", str(write_csv(tmp_path / "log.csv", rows)), "--out",
+                 str(out), "--template", str(lab / "template.toml")]) == 0
+    t1 = merged(out)["T01"]
+    assert [log["name"] for log in t1["logs"]] == ["daq"] and "video" not in t1
+    assert {s["log"] for s in t1["sensors"]} == {"daq"}
+    assert sorted(p.name for p in (out / "T01").iterdir()) == ["daq.lvm", "run.toml"]
+
+
+def test_campaign_toml_as_template(example, lab, tmp_path):
+    """campaign.toml serves as a template too (here with the run's set-up from the table)."""
+    rows = rows_of(row(log_daq="raw/T01/daq.lvm", log_basal="raw/T01/basal.csv", video="none",
+                       inclination_deg=20, solid_fraction=0.4, barrier_type="check"))
+    rows = [[h for h in rows[0] if h != "folder"], [v for h, v in zip(rows[0], rows[1], strict=True) if h != "folder"]]
+    template = tmp_path / "campaign.toml"
+    shutil.copy(example / "campaign.toml", template)
+    with template.open("a") as f:  # the example's own campaign.toml has no sensors: add two
+        f.write('\n[[sensors]]\nname = "P1"\nkind = "barrier_pressure"\nlog = "daq"\nchannel = "P1"\n'
+                'unit = "kPa"\nheight_m = 0.015\n\n[[sensors]]\nname = "N1"\nkind = "basal_normal"\n'
+                'log = "basal"\nchannel = "N1"\nunit = "Pa"\nx_m = 2.3\n')
+    out = tmp_path / "new"
+    assert main(["campaign", "from-table", str(write_csv(tmp_path / "log.csv", rows)), "--out",
+                 str(out), "--template", str(template)]) == 0
+    t1 = merged(out)["T01"]
+    assert t1["flume"] == {"width_m": 0.2, "inclination_deg": 20.0} and len(t1["sensors"]) == 2
+
+
+def test_table_refusals(example, tmp_path, capsys):
+    assert main(["campaign", "table", str(example), "--out", str(example / "t.csv")]) == 2
+    assert "outside the campaign folder" in capsys.readouterr().err
+    assert not (example / "t.csv").exists()
+    broken = tmp_path / "broken"
+    shutil.copytree(example, broken)
+    toml = broken / "I20-C04-b12" / "run.toml"
+    toml.write_text(toml.read_text().replace("solid_fraction = 0.4", "solid_fraction = 4.0"))
+    assert main(["campaign", "table", str(broken), "--out", str(tmp_path / "t.csv")]) == 1
+    err = capsys.readouterr().err
+    assert "I20-C04-b12/run.toml: material.solid_fraction: 4.0 must be at most 1" in err
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_campaign_file_copied_and_validated(example, tmp_path, capsys):
+    table, template = tmp_path / "runs.csv", tmp_path / "template.toml"
+    assert main(["campaign", "table", str(example), "--out", str(table), "--template", str(template)]) == 0
+    out = tmp_path / "new"
+    assert main(["campaign", "from-table", str(table), "--out", str(out), "--template", str(template),
+                 "--campaign-file", str(example / "campaign.toml")]) == 0
+    assert (out / "campaign.toml").read_text() == (example / "campaign.toml").read_text()
+    assert merged(out) == merged(example)
+    bad = tmp_path / "campaign.toml"
+    bad.write_text('schema = "flume-campaign/1"\n[flume]\nwidth_m = -1.0\n')
+    assert main(["campaign", "from-table", str(table), "--out", str(tmp_path / "new2"), "--template",
+                 str(template), "--campaign-file", str(bad)]) == 1
+    assert f"{bad}: flume.width_m: -1.0 must be greater than 0" in capsys.readouterr().err
+    assert not (tmp_path / "new2").exists()
