@@ -105,7 +105,8 @@ def check_campaign(campaign_dir: Path, *, only: list[str] | None = None,
         unknown = sorted(set(only) - {p.name for p in folders})
         folders = [p for p in folders if p.name in only]
         for run_id in unknown:
-            results.append(RunCheck(run_id, [Problem("", "", f"no run folder {run_id!r} in {campaign_dir}")]))
+            missing = Problem("", "", f"no run folder {run_id!r} in {campaign_dir}")
+            results.append(RunCheck(run_id, [missing]))
             if report:
                 report(results[-1])
     for folder in folders:
@@ -113,8 +114,9 @@ def check_campaign(campaign_dir: Path, *, only: list[str] | None = None,
         if broken:
             result = RunCheck(folder.name, [Problem("", "", broken)])
         else:
-            result, error = isolated(lambda folder=folder: check_run(folder, campaign_dir, defaults),
-                                     stage=STAGE, run_id=folder.name, out_dir=None)
+            result, error = isolated(
+                lambda folder=folder: check_run(folder, campaign_dir, defaults),
+                stage=STAGE, run_id=folder.name, out_dir=None)
             result = result or RunCheck(folder.name, [Problem("", "", error)])
         result.seconds = time.perf_counter() - start
         results.append(result)
@@ -127,7 +129,8 @@ def check_run(run_dir: Path, campaign_dir: Path,
               defaults: tuple[dict[str, Any], str] | None = None) -> RunCheck:
     """Check one run folder (module docstring); every problem found is in the result."""
     result = RunCheck(Path(run_dir).name)
-    manifest = result.attempt(lambda: load_run_manifest(Path(run_dir), Path(campaign_dir), defaults))
+    manifest = result.attempt(
+        lambda: load_run_manifest(Path(run_dir), Path(campaign_dir), defaults))
     if manifest is None:
         return result
     if manifest.video_error:  # the [video] table's own schema problems, set aside by the manifest
@@ -161,11 +164,13 @@ def _log_header(manifest: Manifest, spec: LogSpec) -> LogHeader:
         raise InputError(shown, exc.field, exc.message) from None
     if "truncated" in header.flags and not spec.allow_truncated:
         raise InputError(shown, "", f"file is truncated (incomplete final segment); set "
-                                    f"{spec.field}.allow_truncated = true to keep its complete part")
+                                    f"{spec.field}.allow_truncated = true to keep its "
+                                    "complete part")
     return header
 
 
-def _check_sensors(manifest: Manifest, headers: dict[str, LogHeader | None], result: RunCheck) -> None:
+def _check_sensors(manifest: Manifest, headers: dict[str, LogHeader | None],
+                   result: RunCheck) -> None:
     """Each sensor's channel in its log, with a known, positive sampling interval and duration."""
     files = {log["name"]: log["file"] for log in manifest.logs}
     for i, sensor in enumerate(manifest.sensors):

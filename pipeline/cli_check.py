@@ -37,7 +37,8 @@ def register(subparsers) -> argparse.ArgumentParser:
         "ok` or the run's problems, each as `file: field: message`, then a summary line.",
         epilog="Exit codes: 0 every run would ingest, 1 some run would not, 2 usage error.",
     )
-    check.add_argument("campaign", type=existing_dir, metavar="CAMPAIGN", help="campaign folder (read-only)")
+    check.add_argument("campaign", type=existing_dir, metavar="CAMPAIGN",
+                       help="campaign folder (read-only)")
     check.add_argument("--runs", nargs="+", metavar="RUN_ID", help="only these runs")
     check.set_defaults(handler=cmd_check)
     return check

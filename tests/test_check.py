@@ -41,7 +41,8 @@ def campaign(example, tmp_path) -> Path:
 
 def _tree(root: Path) -> dict[str, tuple[int, int]]:
     """Every entry under ``root`` with its size and mtime: what "nothing written" compares."""
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*")}
+    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+            for p in root.rglob("*")}
 
 
 def _check(capsys, campaign: Path, *runs: str) -> tuple[int, str]:
@@ -69,7 +70,8 @@ def _edit(path: Path, old: str, new: str, count: int = 1) -> None:
 
 def _set_heights(path: Path, heights: list[str]) -> None:
     values = iter(heights)
-    path.write_text(re.sub(r"height_m = \S+", lambda _: f"height_m = {next(values)}", path.read_text()))
+    text = re.sub(r"height_m = \S+", lambda _: f"height_m = {next(values)}", path.read_text())
+    path.write_text(text)
 
 
 def _collinear(path: Path) -> None:
@@ -89,39 +91,65 @@ def _cut(path: Path, fraction: float) -> None:
     path.write_bytes(raw[:int(len(raw) * fraction)])
 
 
+def _heights(run: str, *heights: str):
+    return lambda c: _set_heights(c / run / "run.toml", list(heights))
+
+
+def _rename(run: str, file: str, old: str, new: str):
+    return lambda c: _edit(c / run / file, old, new)
+
+
+M12, M20, M30 = (f"{run}/run.toml" for run in RUNS)
+#: case: (run, how it is broken, the problem line that must be printed)
 CASES = {
-    "log deleted": (B12, lambda c: (c / B12 / "basal.csv").unlink(),
-                    f"{B12}/run.toml: logs[1].file: 'basal.csv' not found in the run folder"),
-    "LVM channel renamed": (B12, lambda c: _edit(c / B12 / "daq.lvm", "X_Value\tP1\t", "X_Value\tPX\t"),
-                            f"{B12}/run.toml: sensors[0].channel: 'P1' is not a channel of daq.lvm"),
-    "CSV channel renamed": (B12, lambda c: _edit(c / B12 / "basal.csv", "time,N1,", "time,NN1,"),
-                            f"{B12}/run.toml: sensors[5].channel: 'N1' is not a channel of basal.csv"),
-    "trigger channel renamed": (B12, lambda c: _edit(c / B12 / "basal.csv", ",TRIG\n", ",SYNC\n"),
-                                f"{B12}/run.toml: sensors[7].channel: 'TRIG' is not a channel of basal.csv"),
-    "delimited time column renamed": (B12, lambda c: _edit(c / B12 / "basal.csv", "time,", "t,"),
-                                      f"{B12}/basal.csv: logs[1].time_column: no column named 'time'"),
-    "video missing": (B20, lambda c: (c / B20 / "side.avi").unlink(),
-                      f"{B20}/side.avi: video.file: no such video file or frame folder"),
-    "fps = 0": (B20, lambda c: _edit(c / B20 / "run.toml", "fps = 200.0", "fps = 0.0"),
-                f"{B20}/run.toml: video.fps: "),
-    "heights reversed": (B20, lambda c: _set_heights(c / B20 / "run.toml", ["0.105", "0.075", "0.045", "0.015"]),
-                         f"{B20}/run.toml: sensors[1].height_m: 0.075 m is below sensors[0]"),
-    "height repeated": (B20, lambda c: _set_heights(c / B20 / "run.toml", ["0.015", "0.045", "0.045", "0.105"]),
-                        f"{B20}/run.toml: sensors[2].height_m: 0.045 m is also the height of sensors[1]"),
-    "height above the barrier": (B20, lambda c: _set_heights(c / B20 / "run.toml", ["0.015", "0.045", "0.075", "0.35"]),
-                                 f"{B20}/run.toml: sensors[3].height_m: 0.35 m is not on the barrier face"),
-    "markers collinear": (B30, lambda c: _collinear(c / B30 / "run.toml"),
-                          f"{B30}/run.toml: video.markers: the markers' xz_m are (nearly) collinear"),
-    "TDMS corrupt": (B30, lambda c: _overwrite(c / B30 / "daq.tdms", 30, b"\xff" * 170),
-                     f"{B30}/daq.tdms: not a readable TDMS file"),
-    "TDMS not TDMS": (B30, lambda c: (c / B30 / "daq.tdms").write_bytes(b"PK\x03\x04 a zip file"),
-                      f"{B30}/daq.tdms: not a readable TDMS file: it starts with b'PK\\x03\\x04'"),
-    "TDMS cut short": (B20, lambda c: _cut(c / B20 / "basal.tdms", 0.6),
-                       f"{B20}/basal.tdms: file is truncated"),
-    "LVM cut short": (B30, lambda c: _cut(c / B30 / "basal.lvm", 0.5),
-                      f"{B30}/basal.lvm: file is truncated"),
-    "frame folder empty": (B30, lambda c: [p.unlink() for p in (c / B30 / "frames").iterdir()],
-                           f"{B30}/frames: video.file: folder holds no numbered frames"),
+    "log deleted": (
+        B12, lambda c: (c / B12 / "basal.csv").unlink(),
+        f"{M12}: logs[1].file: 'basal.csv' not found in the run folder"),
+    "LVM channel renamed": (
+        B12, _rename(B12, "daq.lvm", "X_Value\tP1\t", "X_Value\tPX\t"),
+        f"{M12}: sensors[0].channel: 'P1' is not a channel of daq.lvm"),
+    "CSV channel renamed": (
+        B12, _rename(B12, "basal.csv", "time,N1,", "time,NN1,"),
+        f"{M12}: sensors[5].channel: 'N1' is not a channel of basal.csv"),
+    "trigger channel renamed": (
+        B12, _rename(B12, "basal.csv", ",TRIG\n", ",SYNC\n"),
+        f"{M12}: sensors[7].channel: 'TRIG' is not a channel of basal.csv"),
+    "delimited time column renamed": (
+        B12, _rename(B12, "basal.csv", "time,", "t,"),
+        f"{B12}/basal.csv: logs[1].time_column: no column named 'time'"),
+    "video missing": (
+        B20, lambda c: (c / B20 / "side.avi").unlink(),
+        f"{B20}/side.avi: video.file: no such video file or frame folder"),
+    "fps = 0": (
+        B20, _rename(B20, "run.toml", "fps = 200.0", "fps = 0.0"),
+        f"{M20}: video.fps: "),
+    "heights reversed": (
+        B20, _heights(B20, "0.105", "0.075", "0.045", "0.015"),
+        f"{M20}: sensors[1].height_m: 0.075 m is below sensors[0]"),
+    "height repeated": (
+        B20, _heights(B20, "0.015", "0.045", "0.045", "0.105"),
+        f"{M20}: sensors[2].height_m: 0.045 m is also the height of sensors[1]"),
+    "height above the barrier": (
+        B20, _heights(B20, "0.015", "0.045", "0.075", "0.35"),
+        f"{M20}: sensors[3].height_m: 0.35 m is not on the barrier face"),
+    "markers collinear": (
+        B30, lambda c: _collinear(c / B30 / "run.toml"),
+        f"{M30}: video.markers: the markers' xz_m are (nearly) collinear"),
+    "TDMS corrupt": (
+        B30, lambda c: _overwrite(c / B30 / "daq.tdms", 30, b"\xff" * 170),
+        f"{B30}/daq.tdms: not a readable TDMS file"),
+    "TDMS not TDMS": (
+        B30, lambda c: (c / B30 / "daq.tdms").write_bytes(b"PK\x03\x04 a zip file"),
+        f"{B30}/daq.tdms: not a readable TDMS file: it starts with b'PK\\x03\\x04'"),
+    "TDMS cut short": (
+        B20, lambda c: _cut(c / B20 / "basal.tdms", 0.6),
+        f"{B20}/basal.tdms: file is truncated"),
+    "LVM cut short": (
+        B30, lambda c: _cut(c / B30 / "basal.lvm", 0.5),
+        f"{B30}/basal.lvm: file is truncated"),
+    "frame folder empty": (
+        B30, lambda c: [p.unlink() for p in (c / B30 / "frames").iterdir()],
+        f"{B30}/frames: video.file: folder holds no numbered frames"),
 }
 
 
@@ -135,7 +163,8 @@ def test_a_broken_run_is_named_with_its_file_and_field(capsys, campaign, case):
     assert f"{other}: ok" in out  # the other run is checked all the same
     assert re.search(rf"^{run}: \d+ problems?$", out, re.M), out
     assert f"\n  {expected}" in out, out
-    assert re.fullmatch(r"check: 1 ok, 1 with problems \(\d+ problems?\)", out.splitlines()[-1]), out
+    summary = out.splitlines()[-1]
+    assert re.fullmatch(r"check: 1 ok, 1 with problems \(\d+ problems?\)", summary), out
 
 
 def test_every_problem_of_a_run_is_listed(capsys, campaign):
@@ -154,7 +183,8 @@ def test_every_problem_of_a_run_is_listed(capsys, campaign):
 
 def test_a_tdms_log_cut_short_is_ok_when_allowed(capsys, campaign):
     CASES["TDMS cut short"][1](campaign)
-    _edit(campaign / B20 / "run.toml", 'file = "basal.tdms"', 'file = "basal.tdms"\nallow_truncated = true')
+    _edit(campaign / B20 / "run.toml", 'file = "basal.tdms"',
+          'file = "basal.tdms"\nallow_truncated = true')
     code, out = _check(capsys, campaign, B20)
     assert (code, out.splitlines()[0]) == (0, f"{B20}: ok"), out
 

@@ -42,8 +42,8 @@ def make_campaign(example: Path, target: Path, n: int) -> None:
             elif path.name == "run.toml":
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 text = path.read_text(encoding="utf-8")
-                dest.write_text(text.replace(f'run_id = "{source.name}"', f'run_id = "{run_id}"', 1),
-                                encoding="utf-8")
+                text = text.replace(f'run_id = "{source.name}"', f'run_id = "{run_id}"', 1)
+                dest.write_text(text, encoding="utf-8")
             else:
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 os.link(path, dest)
@@ -59,8 +59,8 @@ def measure(label: str, campaign: Path, out: Path | None) -> None:
     per_run = [r.seconds for r in results]
     n = len(results)
     print(f"{label}: {n} runs")
-    print(f"  check:  {total:7.2f} s in all, per run median {1e3 * statistics.median(per_run):6.1f} ms, "
-          f"largest {1e3 * max(per_run):6.1f} ms")
+    print(f"  check:  {total:7.2f} s in all, per run median "
+          f"{1e3 * statistics.median(per_run):6.1f} ms, largest {1e3 * max(per_run):6.1f} ms")
     if out is None:
         return
     start = time.perf_counter()
@@ -70,7 +70,8 @@ def measure(label: str, campaign: Path, out: Path | None) -> None:
     if failed:
         raise SystemExit(f"ingest failed on {failed[:5]}")
     ingest_per_run = [o.seconds for o in outcomes]
-    print(f"  ingest: {ingest_total:7.2f} s in all, per run median {1e3 * statistics.median(ingest_per_run):6.1f} ms, "
+    print(f"  ingest: {ingest_total:7.2f} s in all, per run median "
+          f"{1e3 * statistics.median(ingest_per_run):6.1f} ms, "
           f"largest {1e3 * max(ingest_per_run):6.1f} ms")
     print(f"  check/ingest: {total / ingest_total:.3f} in all, "
           f"{statistics.median(per_run) / statistics.median(ingest_per_run):.3f} per run (medians)")
@@ -78,9 +79,12 @@ def measure(label: str, campaign: Path, out: Path | None) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=100, help="runs of the larger campaign (default 100)")
-    parser.add_argument("--no-ingest", action="store_true", help="time the check only (no baseline)")
-    parser.add_argument("--workdir", type=Path, default=None, help="folder for the campaigns (default: a temporary one)")
+    parser.add_argument("--runs", type=int, default=100,
+                        help="runs of the larger campaign (default 100)")
+    parser.add_argument("--no-ingest", action="store_true",
+                        help="time the check only (no baseline)")
+    parser.add_argument("--workdir", type=Path, default=None,
+                        help="folder for the campaigns (default: a temporary one)")
     args = parser.parse_args()
     quiet_third_parties()  # as the command runs: OpenCV's notes off the terminal
     with tempfile.TemporaryDirectory(dir=args.workdir) as tmp:
@@ -101,7 +105,8 @@ def main() -> None:
                                   capture_output=True, text=True)
             walls.append(time.perf_counter() - start)
             if done.returncode != 0:
-                raise SystemExit(f"pipeline check exited {done.returncode}: {done.stdout}{done.stderr}")
+                raise SystemExit(f"pipeline check exited {done.returncode}: "
+                                 f"{done.stdout}{done.stderr}")
         print(f"pipeline check on the example in a fresh process: {statistics.median(walls):.2f} s "
               "(median of 3; imports included)")
 
