@@ -15,6 +15,7 @@ import pytest
 from pipeline import check as check_module
 from pipeline.check import check_campaign
 from pipeline.cli import main
+from pipeline.errors import InputError
 from pipeline.ingest.registry import LogSpec, read_log, read_log_header
 from pipeline.manifest import load_run_manifest
 from pipeline.synthetic.campaign import write_example_campaign
@@ -244,3 +245,34 @@ def test_check_library_returns_the_problems(example):
     results = check_campaign(example, only=[B12])
     assert [(r.run_id, r.ok, r.problems) for r in results] == [(B12, True, [])]
     assert results[0].seconds > 0
+
+
+def _mutations(raw: bytes):
+    """Cut, emptied, garbled and line-mangled versions of a file's bytes."""
+    for fraction in (0.0, 0.001, 0.01, 0.3, 0.77, 0.999):
+        yield f"cut at {fraction}", raw[:int(len(raw) * fraction)]
+    for offset in (0, 16, 100, 1000, len(raw) // 2):
+        yield f"garbled at {offset}", raw[:offset] + b"\xff\x00\x13" * 40 + raw[offset + 120:]
+    yield "CR line ends", raw.replace(b"\n", b"\r")
+    yield "blank tail", raw + b"\n" * 5000
+
+
+@pytest.mark.parametrize("run", RUNS)
+def test_header_reads_of_damaged_logs_fail_cleanly_or_agree_with_the_readers(example, tmp_path, run):
+    """Whatever a log's bytes, its header read gives an InputError or the readers' channels."""
+    manifest = load_run_manifest(example / run, example)
+    for i, entry in enumerate(manifest.logs):
+        spec = LogSpec.from_manifest(entry, i)
+        raw = (manifest.run_dir / spec.file).read_bytes()
+        for label, data in _mutations(raw):
+            path = tmp_path / spec.file
+            path.write_bytes(data)
+            try:
+                header = read_log_header(path, spec)
+            except InputError:
+                continue
+            try:
+                log = read_log(path, spec)
+            except InputError:
+                continue  # the header looked fine; only the samples tell (docs/check.md)
+            assert set(header.channels) == set(log.channels), (spec.file, label)
