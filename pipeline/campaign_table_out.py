@@ -10,6 +10,7 @@ Values are the merged manifests' (campaign.toml under run.toml). Arrays are inli
 from __future__ import annotations
 
 import csv
+import datetime as dt
 import io
 import json
 import os
@@ -67,14 +68,22 @@ def header_of(path: str) -> str:
 def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     """The table of a campaign's runs; file paths relative to ``table_dir``."""
     from pipeline.ingest.campaign import campaign_runs
-    from pipeline.manifest import load_campaign_defaults, load_run_manifest
+    from pipeline.manifest import (
+        load_campaign_defaults,
+        load_run_manifest,
+        load_toml,
+        merge_defaults,
+    )
 
     campaign_dir = Path(campaign_dir)
     defaults = load_campaign_defaults(campaign_dir)
     manifests = [load_run_manifest(d, campaign_dir, defaults) for d in campaign_runs(campaign_dir)]
+    # the lab's inputs, merged but not resolved: a sensor's serial stays a serial, not the gain
+    # the campaign's calibrations give it on the run's date
+    inputs = [merge_defaults(defaults[0], _plain(load_toml(m.path, m.display_path)[0])) for m in manifests]
     flats = []
-    for manifest in manifests:
-        flat = flatten(manifest.data)
+    for manifest, data in zip(manifests, inputs, strict=True):
+        flat = flatten(data)
         for key in flat:
             if key == "video.file" or (key.startswith("logs.") and key.endswith(".file")):
                 flat[key] = _relative(manifest.path.parent / flat[key], Path(table_dir))
@@ -94,8 +103,17 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     chosen = list(dict.fromkeys(friendly + files + lists))
     chosen += [k for k in order if k not in chosen and k not in NAMED and differs(k)]
     rows = [[flat.get(k) for k in chosen] for flat in flats]
-    template = {k: v for k, v in manifests[0].data.items() if k not in PER_RUN}
+    template = {k: v for k, v in inputs[0].items() if k not in PER_RUN}
     return CampaignTable([header_of(k) for k in chosen], rows, template)
+
+
+def _plain(value: Any) -> Any:
+    """TOML dates and times as ISO 8601 text, as the manifest loader gives them."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value.isoformat() if isinstance(value, dt.date | dt.time) else value
 
 
 def _relative(path: Path, base: Path) -> str:

@@ -6,6 +6,7 @@ import csv
 import datetime as dt
 import os
 import shutil
+import tomllib
 from pathlib import Path
 
 import openpyxl
@@ -290,3 +291,26 @@ def test_campaign_file_copied_and_validated(example, tmp_path, capsys):
                  str(template), "--campaign-file", str(bad)]) == 1
     assert f"{bad}: flume.width_m: -1.0 must be greater than 0" in capsys.readouterr().err
     assert not (tmp_path / "new2").exists()
+
+
+def test_serials_with_calibrations_file(lab, tmp_path):
+    """A sensor's serial column stays a serial; the calibrations file goes to the new campaign."""
+    pytest.importorskip("pipeline.calibrations")
+    calibrations = tmp_path / "calibrations.toml"
+    calibrations.write_text('schema = "flume-calibrations/1"\n\n[[calibrations]]\nserial = "PT-1"\n'
+                            'gain = 9.9\noffset = -4.9\nunit = "kPa"\nvalid_from = 2026-01-01\n'
+                            'certificate = "C-1"\n')
+    template = tmp_path / "template.toml"
+    text = template.read_text().replace('gain = 9.938974\noffset = -4.969487\nunit = "kPa"\n', "")
+    template.write_text(text)
+    rows = rows_of(row(date="2026-05-04", **{"sensors.P1.serial": "PT-1"}))
+    out = tmp_path / "new"
+    assert main(["campaign", "from-table", str(write_csv(tmp_path / "log.csv", rows)), "--out",
+                 str(out), "--template", str(template), "--campaign-file", str(calibrations)]) == 0
+    p1 = merged(out)["T01"]["sensors"][0]
+    assert p1["serial"] == "PT-1" and p1["gain"] == 9.9
+    assert "gain" not in (out / "T01" / "run.toml").read_text().split('name = "P2"')[0]
+    again = tmp_path / "again.toml"  # the table's template keeps the serial, not its gain
+    assert main(["campaign", "table", str(out), "--out", str(tmp_path / "again.csv"), "--template", str(again)]) == 0
+    p1 = tomllib.loads(again.read_text())["sensors"][0]
+    assert p1["serial"] == "PT-1" and "gain" not in p1
