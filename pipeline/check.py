@@ -233,11 +233,13 @@ def _check_video(manifest: Manifest, result: RunCheck) -> None:
 
     video = manifest.data["video"]
     shown = f"{manifest.run_dir.name}/{video['file']}"
+    # with the manifest's fps, as the analysis opens it (a stack's times, an MRAW's rate)
     source = result.attempt(lambda: open_frames(manifest.resolve(video["file"], "video.file"),
-                                                file=shown), shown, "video.file")
+                                                file=shown, fps=float(video["fps"])),
+                            shown, "video.file")
     if source is not None:
-        # a container's count is an estimate (1 when implausible); a folder's is exact
-        if len(source) < BACKGROUND_FRAMES and (source.kind == "folder" or len(source) > 1):
+        # a video container's count is an estimate (1 when implausible); the others' are exact
+        if len(source) < BACKGROUND_FRAMES and (source.kind != "video" or len(source) > 1):
             result.add(shown, "video.file", f"only {len(source)} frames; at least "
                                             f"{BACKGROUND_FRAMES} are needed for the background")
         result.attempt(lambda: BedGeometry.from_markers(
