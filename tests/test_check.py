@@ -148,6 +148,9 @@ CASES = {
     "LVM cut short": (
         B30, lambda c: _cut(c / B30 / "basal.lvm", 0.5),
         f"{B30}/basal.lvm: file is truncated"),
+    "frame folder too short": (
+        B30, lambda c: [p.unlink() for p in sorted((c / B30 / "frames").iterdir())[10:]],
+        f"{B30}/frames: video.file: only 10 frames; at least 15 are needed"),
     "frame folder empty": (
         B30, lambda c: [p.unlink() for p in (c / B30 / "frames").iterdir()],
         f"{B30}/frames: video.file: folder holds no numbered frames"),
