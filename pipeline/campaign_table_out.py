@@ -9,6 +9,7 @@ Values are the merged manifests' (campaign.toml under run.toml). Arrays are inli
 """
 from __future__ import annotations
 
+import copy
 import csv
 import datetime as dt
 import io
@@ -16,13 +17,13 @@ import json
 import os
 import re
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from pipeline.campaign_table import FRIENDLY, NAMED, split_path
 from pipeline.campaign_table_runs import NO_VIDEO
-from pipeline.errors import UsageError
+from pipeline.errors import InputError, UsageError
 
 _BY_PATH = {dotted: name for name, dotted in FRIENDLY.items()}
 #: per-run fields a template made from one run leaves out (the rows give them)
@@ -35,6 +36,8 @@ class CampaignTable:
     headers: list[str]
     rows: list[list[Any]]  # None where a run has no value
     template: dict[str, Any]  # the first run's merged manifest without its per-run fields
+    #: what from-table would not give back from this table and template (fields, by run)
+    not_carried: list[str] = field(default_factory=list)
 
 
 def flatten(data: dict[str, Any]) -> dict[str, Any]:
@@ -104,7 +107,33 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     chosen += [k for k in order if k not in chosen and k not in NAMED and differs(k)]
     rows = [[flat.get(k) for k in chosen] for flat in flats]
     template = {k: v for k, v in inputs[0].items() if k not in PER_RUN}
-    return CampaignTable([header_of(k) for k in chosen], rows, template)
+    table = CampaignTable([header_of(k) for k in chosen], rows, template)
+    table.not_carried = _not_carried(table, inputs, Path(table_dir))
+    return table
+
+
+def _not_carried(table: CampaignTable, inputs: list[dict[str, Any]], table_dir: Path) -> list[str]:
+    """Make the runs again from the table, in memory, and say where they differ: a field absent
+    from a run but present in the template, outside the rules that drop one, comes back."""
+    from pipeline.campaign_table import Table
+    from pipeline.campaign_table_runs import plan_runs
+
+    rows = [(number, row) for number, row in enumerate(table.rows, start=2)]
+    try:
+        plans = plan_runs(Table(table_dir / "table.csv", table.headers, rows), copy.deepcopy(table.template))
+    except InputError as exc:
+        return [f"from-table would refuse this table: {exc}"]
+    notes = []
+    for plan, data in zip(plans, inputs, strict=True):
+        before, after = flatten(data), flatten(_plain(plan.data))
+        for key in list(dict.fromkeys([*before, *after])):
+            old, new = before.get(key, _ABSENT), after.get(key, _ABSENT)
+            if key.endswith(".file") and isinstance(old, str) and isinstance(new, str):
+                old = Path(old).name  # a file comes into the run folder under its own name
+            if old != new:
+                shown = ["absent" if v is _ABSENT else repr(v) for v in (old, new)]
+                notes.append(f"{plan.run_id}: {key} {shown[0]} would come back as {shown[1]}")
+    return notes
 
 
 def _plain(value: Any) -> Any:

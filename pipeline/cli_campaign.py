@@ -120,6 +120,10 @@ def cmd_table(args) -> int:
             args.template_out.write_text(template_text(table, args.campaign), encoding="utf-8")
         except OSError as exc:
             raise UsageError(f"{args.template_out}: cannot be written ({exc.strerror or exc})") from None
+    for note in table.not_carried[:20]:  # the table is still written: the rest is the lab's
+        print(f"note: {note}", file=sys.stderr)
+    if len(table.not_carried) > 20:
+        print(f"note: and {len(table.not_carried) - 20} more fields", file=sys.stderr)
     if out is None:
         sys.stdout.write(table_csv(table))
     else:

@@ -314,3 +314,14 @@ def test_serials_with_calibrations_file(lab, tmp_path):
     assert main(["campaign", "table", str(out), "--out", str(tmp_path / "again.csv"), "--template", str(again)]) == 0
     p1 = tomllib.loads(again.read_text())["sensors"][0]
     assert p1["serial"] == "PT-1" and "gain" not in p1
+
+
+def test_table_notes_what_would_not_come_back(example, tmp_path, capsys):
+    changed = tmp_path / "changed"
+    shutil.copytree(example, changed)
+    toml = changed / "I20-C04-b12" / "run.toml"  # the first run: the template's
+    toml.write_text(toml.read_text().replace("solid_fraction = 0.4", "solid_fraction = 0.4\nbulk_density_kg_m3 = 1990.0"))
+    assert main(["campaign", "table", str(changed), "--out", str(tmp_path / "t.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "note: I20-C04-b20: material.bulk_density_kg_m3 absent would come back as 1990.0" in err
+    assert err.count("note:") == len(RUNS) - 1
