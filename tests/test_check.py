@@ -279,3 +279,27 @@ def test_header_reads_of_damaged_logs_fail_cleanly_or_agree_with_the_readers(exa
             except InputError:
                 continue  # the header looked fine; only the samples tell (docs/check.md)
             assert set(header.channels) == set(log.channels), (spec.file, label)
+
+
+def test_header_reads_of_real_files_agree_with_the_readers(external_data):
+    """Real TDMS and LVM files (npTDMS', lvm_read's): the header read fails where the reader
+    fails, on the same field, or names the same channels with the same time base."""
+    paths = sorted([*(external_data / "tdms").glob("*.tdms"), *(external_data / "lvm").glob("*.lvm")])
+    assert paths
+    for path in paths:
+        spec = LogSpec(file=path.name)
+        try:
+            log = read_log(path, spec)
+        except InputError as exc:
+            with pytest.raises(InputError) as info:
+                read_log_header(path, spec)
+            assert info.value.field == exc.field, path
+            continue
+        header = read_log_header(path, spec)
+        assert set(header.channels) == set(log.channels), path
+        for name, channel in header.channels.items():
+            raw = log.channels[name]
+            t = raw.times(len(raw.values))
+            if len(t) > 1:
+                assert channel.dt_s == pytest.approx(t[1] - t[0], rel=1e-9), (path, name)
+                assert channel.duration_s == pytest.approx(t[-1] - t[0], rel=1e-9), (path, name)

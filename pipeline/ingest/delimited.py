@@ -589,6 +589,20 @@ def count_lines(path: Path, start: int, blank: bytes | None = None) -> int:
     return count + (last != b"\n")
 
 
+def count_rows(path: Path, start: int, blank: bytes | None = None) -> int:
+    """Lines from byte ``start`` to the end of the file holding more than ``blank`` bytes (the
+    rows a parser keeps): :func:`count_lines` less the blank lines, found by a regular
+    expression in C over the mapped file (slower than counting line ends; for when it matters)."""
+    lines = count_lines(path, start, blank)
+    end = data_end(path, start, path.stat().st_size, blank)
+    if not lines or end is None:
+        return lines
+    chars = (blank if blank is not None else _WHITESPACE.encode()).replace(b"\n", b"")
+    blank_line = re.compile(b"\n(?=[" + re.escape(chars) + b"]*\n)")
+    with path.open("rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        return lines - sum(1 for _ in blank_line.finditer(mm, start, end))
+
+
 def data_end(path: Path, start: int, size: int, blank: bytes | None = None) -> int | None:
     """Where the data rows from ``start`` end: the file's end moved back past trailing lines of
     ``blank`` bytes (:func:`trim_blank_tail`), read from its last bytes only; None when those

@@ -65,9 +65,10 @@ Nothing is written next to the raw file (unlike lvm_read, which caches a pickle 
 :func:`read_header` (``pipeline check``) parses the file header and the first segment header
 as the reader does, from the head of the file; a channel timed by ``Delta_X`` lasts
 ``Samples`` of them (the lines, without ``Samples``), one timed by an X column from its first
-to its last row's X value; fewer lines than ``Samples`` flag it ``"truncated"`` (lines are
-counted, not parsed). More segment headers without ``segment`` are the reader's error; a
-later segment is taken to name the channels the first one names.
+to its last row's X value; fewer rows than ``Samples`` flag it ``"truncated"``, and a multiple
+of them needs ``segment`` as above (rows are counted, not parsed). More segment headers
+without ``segment`` are the reader's error; a later segment is taken to name the channels the
+first one names.
 """
 from __future__ import annotations
 
@@ -87,6 +88,7 @@ from pipeline.ingest.delimited import (
     TextBlock,
     blank_chars,
     count_lines,
+    count_rows,
     data_end,
     from_head,
     last_fields,
@@ -211,10 +213,15 @@ def read_header(path: Path, spec: LogSpec) -> LogHeader:
     flags = []
     samples = {segment.count("Samples", j) for j in columns}
     if n_segments == 1 and len(samples) == 1 and (declared := samples.pop()):
-        # fewer lines than Samples is a cut file (the reader's "truncated"); the lines are
-        # counted in C, blank ones included, so the test errs towards a complete file
-        if count_lines(path, block.start, blank) < declared:
-            flags.append("truncated")
+        # the rows against Samples, as _Parsed.parts() and truncation() take them; line ends
+        # are counted first (fast, blank lines included), the rows only if they may differ
+        rows = count_lines(path, block.start, blank)
+        if rows > declared:
+            rows = count_rows(path, block.start, blank)
+        if rows < declared:
+            flags.append("truncated")  # a cut file
+        elif rows > declared and rows % declared == 0 and not times:
+            _select(path, spec, rows // declared)  # "one header only": which acquisition?
     return LogHeader(path=path, format="lvm", channels=channels, flags=flags)
 
 
