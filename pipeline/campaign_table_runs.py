@@ -49,7 +49,6 @@ class RunPlan:
     fields: dict[str, str] = field(default_factory=dict)  # manifest field -> column header
 
 
-
 # --- rows to runs --------------------------------------------------------------------------------
 
 
@@ -214,7 +213,7 @@ def _row_files(data, values, table_path: Path, number: int, where: str) -> dict[
             raise InputError(display, where, f"no file for {what}: give it in a {hint} column "
                              "(or the row's folder holding the template's file name)")
         name = str(given[1] if given else table["file"])
-        source = base / name
+        source = Path(os.path.normpath(base / name))  # "frames/." is the folder "frames"
         if not source.exists():
             raise InputError(display, f"row {number}, column {column!r}",
                              f"file {name!r} not found (looked for {source})")
@@ -254,7 +253,7 @@ def write_campaign(plans: list[RunPlan], out: Path, table_path: Path, *, files: 
     if files not in FILE_MODES:
         raise UsageError(f"--files must be one of {', '.join(FILE_MODES)}, not {files!r}")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise UsageError(f"{out} exists and is not empty: give a new folder (nothing is overwritten)")
+        raise UsageError(f"{out} exists and is not an empty folder: give a new one (nothing is overwritten)")
     tops = {}
     for path in map(Path, campaign_files):
         if not path.is_file():
@@ -347,7 +346,7 @@ def campaign_from_table(table: Path, out: Path, *, template: Path | None = None,
         raise UsageError(f"--files must be one of {', '.join(FILE_MODES)}, not {files!r}")
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise UsageError(f"{out} exists and is not empty: give a new folder (nothing is overwritten)")
+        raise UsageError(f"{out} exists and is not an empty folder: give a new one (nothing is overwritten)")
     plans = plan_runs(read_table(table), load_template(template))
     write_campaign(plans, out, Path(table), files=files, template=template,
                    campaign_files=campaign_files)

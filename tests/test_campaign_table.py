@@ -221,7 +221,7 @@ def test_existing_campaign_not_overwritten(lab, tmp_path, capsys):
     table = write_csv(tmp_path / "log.csv", rows_of(row()))
     assert main(["campaign", "from-table", str(table), "--out", str(out), "--template",
                  str(lab / "template.toml")]) == 2
-    assert "exists and is not empty" in capsys.readouterr().err
+    assert "exists and is not an empty folder" in capsys.readouterr().err
     assert [p.name for p in out.iterdir()] == ["keep.txt"] and (out / "keep.txt").read_text() == "mine"
 
 
@@ -325,3 +325,37 @@ def test_table_notes_what_would_not_come_back(example, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "note: I20-C04-b20: material.bulk_density_kg_m3 absent would come back as 1990.0" in err
     assert err.count("note:") == len(RUNS) - 1
+
+
+def test_interrupted_leaves_nothing(example, tmp_path, monkeypatch, capsys):
+    import pipeline.campaign_table_runs as runs
+
+    table, template = tmp_path / "runs.csv", tmp_path / "template.toml"
+    assert main(["campaign", "table", str(example), "--out", str(table), "--template", str(template)]) == 0
+    placed = []
+    real = runs._place
+
+    def place_then_interrupt(source, target, mode):
+        if len(placed) == 5:
+            raise KeyboardInterrupt
+        placed.append(target)
+        real(source, target, mode)
+
+    monkeypatch.setattr(runs, "_place", place_then_interrupt)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["campaign", "from-table", str(table), "--out", str(tmp_path / "new"), "--template", str(template)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no CAMPAIGN, no hidden staging folder
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["campaign"], ["from-table", "table"]),
+    (["campaign", "from-table"], ["TABLE", "--out", "--template", "--files", "--campaign-file", "log_<name>"]),
+    (["campaign", "table"], ["CAMPAIGN", "--out", "--template", "stdout"]),
+])
+def test_help(capsys, argv, words):
+    with pytest.raises(SystemExit) as info:
+        main([*argv, "--help"])
+    assert info.value.code == 0
+    text = capsys.readouterr().out
+    assert all(word in text for word in words), text
