@@ -147,11 +147,12 @@ def read_table(path: Path) -> Table:
         raw = _read_csv(path) if suffix == ".csv" else _read_xlsx(path)
     except OSError as exc:
         raise InputError(path, "", f"cannot be read: {exc.strerror or exc}") from None
-    if not raw:
+    first = next((i for i, cells in enumerate(raw) if not all(is_empty(c) for c in cells)), None)
+    if first is None:
         raise InputError(path, "", "empty: no header row")
-    headers = ["" if h is None else str(h).strip() for h in raw[0]]
+    headers = ["" if h is None else str(h).strip() for h in raw[first]]  # blank rows above it skipped
     rows = []
-    for number, cells in enumerate(raw[1:], start=2):
+    for number, cells in enumerate(raw[first + 1:], start=first + 2):
         cells = list(cells) + [None] * (len(headers) - len(cells))
         if all(is_empty(c) for c in cells):
             continue  # blank lines, the formatted but empty rows below a sheet's data

@@ -332,7 +332,8 @@ def _place(source: Path, target: Path, mode: str) -> None:
 def _row_error(exc: ManifestError, plan: RunPlan, table_path: Path, template: Path | None) -> InputError:
     """A manifest problem as the row and column that caused it (or the template's field)."""
     for key, header in sorted(plan.fields.items(), key=lambda kv: -len(kv[0])):
-        if exc.field == key or exc.field.startswith((key + ".", key + "[")):
+        # a logs / sensors list column answers for the list, not for the template's entries in it
+        if exc.field == key or (key not in NAMED and exc.field.startswith((key + ".", key + "["))):
             return InputError(table_path, f"row {plan.row}, column {header!r}", f"{exc.field}: {exc.message}")
     origin = f"from the template {template}" if template else "no template was given"
     return InputError(table_path, f"row {plan.row} (run {plan.run_id})",

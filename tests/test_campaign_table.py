@@ -359,3 +359,9 @@ def test_help(capsys, argv, words):
     assert info.value.code == 0
     text = capsys.readouterr().out
     assert all(word in text for word in words), text
+
+
+def test_rows_are_numbered_as_the_sheet_shows(lab, tmp_path, capsys):
+    rows = [[None], [None]] + rows_of(row(solid_fraction=-1))  # blank rows above the header
+    err = refused(lab, tmp_path, capsys, rows, xlsx=True)
+    assert "row 4, column 'solid_fraction': material.solid_fraction: -1.0 must be at least 0" in err
