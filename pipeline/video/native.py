@@ -275,11 +275,12 @@ def _ome_times(tif, count: int, file: str) -> np.ndarray | None:
     timed = [p for p in planes if p.get("DeltaT") is not None]
     if not timed:
         return None
-    if len(images) != 1 or len(timed) != count or any(p.get("TheZ", "0") != "0" for p in timed):
+    single = all(p.get("TheZ", "0") == "0" and p.get("TheC", "0") == "0" for p in timed)
+    if len(images) != 1 or len(timed) != count or not single:
         raise InputError(file, "page 0", f"OME-XML states DeltaT for {len(timed)} planes of "
                          f"{len(images)} images; a stack's times need one T plane a page "
                          f"({count} pages, one image, one Z and C plane a time)")
-    times = np.empty(count)
+    times = np.full(count, np.nan)
     for p in timed:
         unit = p.get("DeltaTUnit", "s")
         if unit not in _DELTA_T_UNITS:
@@ -290,9 +291,10 @@ def _ome_times(tif, count: int, file: str) -> np.ndarray | None:
         except ValueError:
             raise InputError(file, "page 0", f"OME-XML Plane TheT={p.get('TheT')!r} DeltaT="
                              f"{p.get('DeltaT')!r} is not a number") from None
-        if not 0 <= k < count or not math.isfinite(t):
-            raise InputError(file, f"page {k}", f"OME-XML DeltaT {p.get('DeltaT')!r} or TheT out "
-                             "of range")
+        if not 0 <= k < count or not math.isfinite(t) or not np.isnan(times[k]):
+            raise InputError(file, f"page {k}", f"OME-XML Plane TheT={k} DeltaT="
+                             f"{p.get('DeltaT')!r}: TheT out of range or repeated, or DeltaT not "
+                             "finite")
         times[k] = t
     return times
 
