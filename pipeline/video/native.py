@@ -300,11 +300,14 @@ def _ome_times(tif, count: int, file: str) -> np.ndarray | None:
 
 
 def _timed_indices(times: np.ndarray, fps: float | None, file: str) -> tuple[np.ndarray, list[str]]:
-    """Camera-clock indices of timed frames, and ``frames_dropped`` when a gap shows."""
-    if fps is None or not fps > 0:
-        raise InputError(file, "", "a timed stack needs the manifest's video.fps")
-    period = 1.0 / fps
+    """Camera-clock indices of timed frames, and ``frames_dropped`` when a gap shows.
+
+    Without ``fps`` (a reader that only wants the frames) the median step is the period."""
     steps = np.diff(times)
+    if fps is None:
+        typical = float(np.median(steps)) if steps.size else 0.0
+        fps = 1.0 / typical if typical > 0 else 1.0
+    period = 1.0 / fps
     bad = np.flatnonzero(~(steps >= 0.5 * period))
     if bad.size:
         k = int(bad[0]) + 1

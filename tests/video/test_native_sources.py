@@ -180,6 +180,25 @@ def test_ome_delta_t_times_the_pages(tmp_path):
     assert list(source.indices) == [0, 1, 2, 4, 5] and source.flags == ["frames_dropped"]
 
 
+def test_an_imagej_stack_reads_as_pages_and_a_multichannel_ome_is_refused(tmp_path):
+    data = np.arange(4 * 20 * 30, dtype=np.uint16).reshape(4, 20, 30)
+    tifffile.imwrite(
+        tmp_path / "ij.tif", data, imagej=True, metadata={"axes": "TYX", "finterval": 0.01}
+    )
+    got = [f for _, f in open_frames(tmp_path / "ij.tif", file="ij.tif", fps=100.0).frames()]
+    np.testing.assert_array_equal(np.stack(got), data)
+    # two channels a time in separate pages: not one frame a page, so not guessed at
+    planes = {"DeltaT": [0.0, 0.0, 0.01, 0.01], "DeltaTUnit": ["s"] * 4}
+    tifffile.imwrite(
+        tmp_path / "c.ome.tif",
+        np.zeros((2, 2, 20, 30), np.uint8),
+        ome=True,
+        metadata={"axes": "TCYX", "Plane": planes},
+    )
+    with pytest.raises(InputError, match="c.ome.tif: page 0: OME-XML .* one T plane a page"):
+        open_frames(tmp_path / "c.ome.tif", file="c.ome.tif", fps=100.0)
+
+
 @pytest.mark.parametrize(
     "times, page",
     [
