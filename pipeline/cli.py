@@ -75,6 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     video.set_defaults(handler=_cmd_video)
 
     from pipeline import (  # commands with their own modules
+        cli_campaign,
+        cli_check,
         cli_dem,
         cli_model,
         cli_reduce,
@@ -82,11 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
         cli_run,
     )
 
+    cli_check.register(sub)
     cli_reduce.register(sub)
     cli_model.register(sub)
     cli_dem.register(sub)
     cli_report.register(sub)
     cli_run.register(sub)
+    cli_campaign.register(sub)
     return parser
 
 
