@@ -158,15 +158,20 @@ def open_stack(path: Path, file: str, field: str, fps: float | None) -> dict:
     shape, dtype, _, _ = first
 
     def stream() -> Iterator[tuple[int, np.ndarray, str]]:
-        with _tifffile_problems() as problems, tifffile.TiffFile(path) as tif:
+        try:
+            tif = tifffile.TiffFile(path)
+        except tifffile.TiffFileError as exc:  # replaced since it was opened
+            raise InputError(file, field, f"not a readable TIFF ({_clean(str(exc))})") from None
+        with _tifffile_problems() as problems, tif:
             tif.pages.cache = False
             for k, index in enumerate(indices):
                 which = f"page {k}"
+                page = None
                 try:
                     page = tif.pages[k]
                     image = _opencv_order(page.asarray(), page)
                 except Exception as exc:
-                    image = _opencv_page(path, k, page, exc)
+                    image = None if page is None else _opencv_page(path, k, page, exc)
                     if image is None:
                         raise InputError(file, which, f"unreadable page ({type(exc).__name__}: "
                                          f"{_clean(str(exc))})") from None
@@ -361,22 +366,22 @@ def open_mraw(path: Path, file: str, field: str, fps: float | None) -> dict:
     pymraw = _pymraw(file)
     header, data = _mraw_pair(path, file, field)
     shown_header = str(Path(file).with_name(header.name))
-    import warnings
-
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # pyMRAW warns of any depth other than 12 bits
-            cih = pymraw.get_cih(str(header))
-            pymraw.check_exceptions(cih)
+        cih = pymraw.get_cih(str(header))
     except Exception as exc:  # pyMRAW raises bare Exceptions (and KeyErrors on missing keys)
         raise InputError(shown_header, "", f"unreadable Photron header ({type(exc).__name__}: "
                          f"{exc})") from None
+    # pyMRAW's own check_exceptions warns of any depth but 12 bits and cannot format its errors
+    file_format = str(cih.get("File Format", "")).strip()
+    if file_format.lower() != "mraw":
+        raise InputError(shown_header, "File Format", f"{file_format!r}: only MRAW data are read "
+                         "(a Photron TIFF export is read as a TIFF stack or frame folder)")
     try:
         rate = float(cih["Record Rate(fps)"])
         count, rows, cols = (int(cih[k]) for k in ("Total Frame", "Image Height", "Image Width"))
         bits = int(cih["Color Bit"])
         effective = int(cih.get("EffectiveBit Depth", bits))
-        side = str(cih.get("EffectiveBit Side", "Lower")).lower()
+        side = str(cih.get("EffectiveBit Side", "Lower")).strip().lower()
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(shown_header, "", f"incomplete Photron header ({exc})") from None
     colour = str(cih.get("Color Type", "Mono")).strip().lower()
@@ -384,9 +389,9 @@ def open_mraw(path: Path, file: str, field: str, fps: float | None) -> dict:
         raise InputError(shown_header, "Color Type", "colour MRAW is not read; export "
                          "monochrome, or a TIFF stack (docs/video_formats.md)")
     if not (1 <= count <= MAX_FRAMES and rows >= 1 and cols >= 1 and bits in (8, 12, 16)
-            and 1 <= effective <= bits):
+            and 1 <= effective <= bits and side in ("lower", "higher")):
         raise InputError(shown_header, "", f"implausible header: {count} frames of {cols}x{rows} "
-                         f"at {bits} bits ({effective} effective)")
+                         f"at {bits} bits ({effective} effective, {side} side)")
     if fps is not None and not (math.isfinite(rate) and abs(rate - fps) <= FPS_TOLERANCE * fps):
         raise InputError(shown_header, "Record Rate(fps)", f"the camera recorded at {rate:g} "
                          f"frames/s but video.fps is {fps:g}: correct the manifest (or the header)")

@@ -382,6 +382,28 @@ def test_a_truncated_or_headless_mraw_is_refused(tmp_path):
 
 
 @needs_pymraw
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("Total Frame : 0", "implausible header: 0 frames"),
+        ("Color Type : Color", "Color Type: colour MRAW is not read"),
+        ("File Format : TIFF", "File Format: 'TIFF': only MRAW data are read"),
+        ("EffectiveBit Side : Middle", "implausible header: .* middle side"),
+    ],
+)
+def test_a_header_that_cannot_be_read_as_stated_is_refused(tmp_path, line, message):
+    cih, _ = stacks.write_mraw(tmp_path / "side.mraw", _first(PNG_RUN, n=3), 125.0)
+    key = line.split(" : ")[0]
+    text = "".join(
+        line + "\n" if old.startswith(key + " :") else old
+        for old in cih.read_text().splitlines(keepends=True)
+    )
+    cih.write_text(text)
+    with pytest.raises(InputError, match=f"R1/side.cih: {message}"):
+        open_frames(cih, file="R1/side.cih", fps=125.0)
+
+
+@needs_pymraw
 def test_without_pymraw_the_message_says_what_to_install(tmp_path, monkeypatch):
     cih, _ = stacks.write_mraw(tmp_path / "side.mraw", _first(PNG_RUN, n=3), 125.0)
     monkeypatch.setitem(sys.modules, "pyMRAW", None)  # import pyMRAW now raises ImportError
