@@ -32,6 +32,7 @@ from pipeline.store import (
     run_path,
     write_run,
 )
+from pipeline.video.native import reader_of, video_files
 
 #: bumped when what ingest writes changes (its options, or a rule such as the video's depth
 #: rule); part of the fingerprint
@@ -91,15 +92,24 @@ def campaign_runs(campaign_dir: Path, exclude: Path | None = None) -> list[Path]
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
-    """sha256 of a file; of a folder (numbered frames): of its files' relative names and bytes."""
+    """sha256 of a file; of a folder (numbered frames): of its files' relative names and bytes;
+    of a video held in two files (an MRAW and its header): of both, names and bytes."""
     digest = hashlib.sha256()
-    for member in sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]:
+    for member in _members(path):
         if member is not path:
-            digest.update(str(member.relative_to(path)).encode() + b"\0")
+            name = member.relative_to(path) if path.is_dir() else member.name
+            digest.update(str(name).encode() + b"\0")
         with open(member, "rb") as f:
             while chunk := f.read(block):
                 digest.update(chunk)  # hashlib releases the GIL for large blocks
     return digest.hexdigest()
+
+
+def _members(path: Path) -> list[Path]:
+    """The files whose bytes a raw input is: a folder's files, a video's files, or the file."""
+    if path.is_dir():
+        return sorted(p for p in path.rglob("*") if p.is_file())
+    return video_files(path)
 
 
 def ingest_campaign(
@@ -186,7 +196,7 @@ def ingest_run(manifest: Manifest, out_dir: Path, *, force: bool = False) -> Run
                     log = logs[name]
                     source.format, source.reader, source.header, source.flags = log.format, log.reader, log.header, list(log.flags)
                 else:
-                    source.format, source.reader = "video", f"opencv {_cv2_version()}"
+                    source.format, source.reader = "video", reader_of(video_path)
                 run.sources[name] = source
             run.attrs["input_fingerprint"] = _fingerprint(manifest, {n: s.sha256 for n, s in run.sources.items()})
 
@@ -218,12 +228,6 @@ def _video(manifest: Manifest, channels, flags: list[str], out_dir: Path | None 
         return None, error
     flags += [f for f in result.flags if f not in flags]
     return result, ""
-
-
-def _cv2_version() -> str:
-    import cv2
-
-    return cv2.__version__
 
 
 def read_and_calibrate(manifest: Manifest, specs: list[LogSpec] | None = None, paths: dict[str, Path] | None = None):
@@ -298,10 +302,7 @@ def _source_of(name: str, file: str, path: Path, old: Source | None, pool: Threa
 
 def _size_and_mtime(path: Path) -> tuple[int, int]:
     """Size and newest mtime of a file, or of every file in a folder of frames."""
-    if not path.is_dir():
-        stat = path.stat()
-        return stat.st_size, stat.st_mtime_ns
-    stats = [p.stat() for p in path.rglob("*") if p.is_file()]
+    stats = [p.stat() for p in _members(path)]
     return sum(s.st_size for s in stats), max((s.st_mtime_ns for s in stats), default=0)
 
 
