@@ -39,10 +39,10 @@ from pipeline.errors import ManifestError
 from pipeline.manifest import (
     _exists,
     _os_reason,
-    _plain,
     _Problems,
     _schema_problems,
     _value_problems,
+    json_values,
     load_toml,
 )
 from pipeline.run import SENSOR_UNITS
@@ -58,7 +58,7 @@ When = dt.date | dt.datetime
 
 
 def parse_when(text: str) -> When:
-    """A date or date-time as :func:`pipeline.manifest._plain` writes it (ISO 8601).
+    """A date or date-time as :func:`pipeline.manifest.json_values` writes it (ISO 8601).
 
     Raises
     ------
@@ -202,7 +202,7 @@ def load_calibrations(campaign_dir: Path) -> Registry | None:
         sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError as exc:
         raise ManifestError(CALIBRATIONS_FILE, "", f"cannot be read: {_os_reason(exc)}") from None
-    data = _plain(data)
+    data = json_values(data)
     problems = _Problems(CALIBRATIONS_FILE)
     _value_problems(data, problems)
     _schema_problems(data, CALIBRATIONS_SCHEMA, problems)

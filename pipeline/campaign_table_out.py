@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import datetime as dt
 import io
 import json
 import os
@@ -72,6 +71,7 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     """The table of a campaign's runs; file paths relative to ``table_dir``."""
     from pipeline.ingest.campaign import campaign_runs
     from pipeline.manifest import (
+        json_values,
         load_campaign_defaults,
         load_run_manifest,
         load_toml,
@@ -83,7 +83,7 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     manifests = [load_run_manifest(d, campaign_dir, defaults) for d in campaign_runs(campaign_dir)]
     # the lab's inputs, merged but not resolved: a sensor's serial stays a serial, not the gain
     # the campaign's calibrations give it on the run's date
-    inputs = [merge_defaults(defaults[0], _plain(load_toml(m.path, m.display_path)[0])) for m in manifests]
+    inputs = [merge_defaults(defaults[0], json_values(load_toml(m.path, m.display_path)[0])) for m in manifests]
     flats = []
     for manifest, data in zip(manifests, inputs, strict=True):
         flat = flatten(data)
@@ -117,6 +117,7 @@ def _not_carried(table: CampaignTable, inputs: list[dict[str, Any]], table_dir: 
     from a run but present in the template, outside the rules that drop one, comes back."""
     from pipeline.campaign_table import Table
     from pipeline.campaign_table_runs import plan_runs
+    from pipeline.manifest import json_values
 
     rows = [(number, row) for number, row in enumerate(table.rows, start=2)]
     try:
@@ -125,7 +126,7 @@ def _not_carried(table: CampaignTable, inputs: list[dict[str, Any]], table_dir: 
         return [f"from-table would refuse this table: {exc}"]
     notes = []
     for plan, data in zip(plans, inputs, strict=True):
-        before, after = flatten(data), flatten(_plain(plan.data))
+        before, after = flatten(data), flatten(json_values(plan.data))
         for key in list(dict.fromkeys([*before, *after])):
             old, new = before.get(key, _ABSENT), after.get(key, _ABSENT)
             if key.endswith(".file") and isinstance(old, str) and isinstance(new, str):
@@ -134,15 +135,6 @@ def _not_carried(table: CampaignTable, inputs: list[dict[str, Any]], table_dir: 
                 shown = ["absent" if v is _ABSENT else repr(v) for v in (old, new)]
                 notes.append(f"{plan.run_id}: {key} {shown[0]} would come back as {shown[1]}")
     return notes
-
-
-def _plain(value: Any) -> Any:
-    """TOML dates and times as ISO 8601 text, as the manifest loader gives them."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value.isoformat() if isinstance(value, dt.date | dt.time) else value
 
 
 def _relative(path: Path, base: Path) -> str:

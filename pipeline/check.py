@@ -227,6 +227,7 @@ def _check_heights(manifest: Manifest, result: RunCheck) -> None:
 def _check_video(manifest: Manifest, result: RunCheck) -> None:
     """The video opens (one frame read) with enough frames, its markers fit a well conditioned
     homography in its frame, and the depth station lies in view."""
+    from pipeline.video.analysis import view_of
     from pipeline.video.frames import open_frames
     from pipeline.video.geometry import BedGeometry
     from pipeline.video.track import BACKGROUND_FRAMES
@@ -245,11 +246,4 @@ def _check_video(manifest: Manifest, result: RunCheck) -> None:
         result.attempt(lambda: BedGeometry.from_markers(
             video["markers"], source.shape, file=manifest.display_path,
             camera_matrix=video.get("camera_matrix"), distortion=video.get("distortion")))
-    # the rule of pipeline.video.analysis.analyse_run_video, checked before any frame is analysed
-    x_view = [m["xz_m"][0] for m in video["markers"]]
-    x_barrier, x_station = float(manifest.data["barrier"]["x_m"]), float(video["depth_station_x_m"])
-    upper = min(max(x_view), x_barrier)
-    if not min(x_view) < x_station < upper:
-        result.add(manifest.display_path, "video.depth_station_x_m",
-                   f"{x_station:g} m is not inside the view ({min(x_view):g}..{upper:g} m) "
-                   "upstream of the barrier")
+    result.attempt(lambda: view_of(manifest))  # the analysis's own rule for the station

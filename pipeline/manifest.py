@@ -178,11 +178,18 @@ def load_toml(path: Path, display: str | None = None) -> tuple[dict[str, Any], s
 
 def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     """Validated defaults from ``campaign.toml`` (empty when the file is absent) and its text."""
+    data, text = load_campaign_file(campaign_dir)
+    return {k: v for k, v in data.items() if k not in _CAMPAIGN_ONLY}, text
+
+
+def load_campaign_file(campaign_dir: Path) -> tuple[dict[str, Any], str]:
+    """The whole validated ``campaign.toml``, its campaign-only tables (``[campaign]``,
+    ``[model]``) too (empty when the file is absent), and its text."""
     path = campaign_dir / CAMPAIGN_FILE
     if not _exists(path, CAMPAIGN_FILE):
         return {}, ""
     data, text = load_toml(path, CAMPAIGN_FILE)
-    data = _plain(data)
+    data = json_values(data)
     problems = _Problems(CAMPAIGN_FILE)
     _value_problems(data, problems)
     _schema_problems(data, CAMPAIGN_SCHEMA, problems)
@@ -194,7 +201,7 @@ def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     if "run_id" in data:
         problems.add("run_id", "a campaign cannot set run_id; each run.toml sets its own")
     problems.raise_if_any()
-    return {k: v for k, v in data.items() if k not in _CAMPAIGN_ONLY}, text
+    return data, text
 
 
 def load_run_manifest(
@@ -226,7 +233,7 @@ def load_run_manifest(
         raise ManifestError(display, "", f"run folder {run_dir.name!r} has no {RUN_FILE}")
     own, run_text = load_toml(path, display)
     base, campaign_text = defaults if defaults is not None else load_campaign_defaults(campaign_dir)
-    data = merge_defaults(base, _plain(own))
+    data = merge_defaults(base, json_values(own))
 
     problems = _Problems(display)
     _value_problems(data, problems)
@@ -271,12 +278,12 @@ def merge_defaults(defaults: dict[str, Any], run: dict[str, Any]) -> dict[str, A
     return merged
 
 
-def _plain(value: Any) -> Any:
+def json_values(value: Any) -> Any:
     """TOML values as JSON values: datetimes, dates and times become ISO 8601 strings."""
     if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: json_values(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [_plain(v) for v in value]
+        return [json_values(v) for v in value]
     if isinstance(value, dt.datetime | dt.date | dt.time):
         return value.isoformat()
     return value

@@ -28,6 +28,11 @@ from pipeline.errors import InputError
 COMPARISON_CSV = "comparison.csv"
 
 
+class NothingToFit(InputError):
+    """No run of results.csv has what eq. 5 is fitted to (the measured h1/h0): a campaign
+    without video, say. Not a failure of the model step, which then skips."""
+
+
 @dataclass(frozen=True)
 class ModelSettings:
     """eq. 5's closure constants for a campaign (campaign.toml ``[model]``; defaults: the paper's
@@ -67,6 +72,15 @@ class CampaignFit:
     n_runs: int
     lines: list[str] = field(default_factory=list)
 
+    @property
+    def headline(self) -> str:
+        """alpha_u with its interval (or "given"), in one line."""
+        if self.fit is None:
+            return f"alpha_u = {self.alpha_u:g} (given, not fitted)"
+        low, high = self.fit.alpha_u_ci
+        return (f"alpha_u = {self.alpha_u:.4g} ± {self.fit.alpha_u_se:.2g}, "
+                f"{100 * self.fit.confidence:g} % CI [{low:.4g}, {high:.4g}], k = {self.k:.4g}")
+
 
 def campaign_model_settings(campaign_dir: Path) -> ModelSettings:
     """The ``[model]`` table of ``CAMPAIGN/campaign.toml`` (validated with the whole file).
@@ -76,13 +90,9 @@ def campaign_model_settings(campaign_dir: Path) -> ModelSettings:
     ManifestError
         campaign.toml is invalid (file and field named).
     """
-    from pipeline.manifest import CAMPAIGN_FILE, load_campaign_defaults, load_toml
+    from pipeline.manifest import CAMPAIGN_FILE, load_campaign_file
 
-    campaign_dir = Path(campaign_dir)
-    _, text = load_campaign_defaults(campaign_dir)  # the schema checks [model] with the rest
-    if not text:
-        return ModelSettings()
-    data, _ = load_toml(campaign_dir / CAMPAIGN_FILE, CAMPAIGN_FILE)
+    data, _ = load_campaign_file(Path(campaign_dir))  # the schema checks [model] with the rest
     model = data.get("model") or {}
     if not model:
         return ModelSettings()
@@ -98,7 +108,9 @@ def fit_campaign(out_dir: Path, settings: ModelSettings = ModelSettings(), *,
     Raises
     ------
     InputError
-        results.csv is absent, lacks the measured h1/h0, or no run can be fitted (file named).
+        results.csv is absent (file named).
+    NothingToFit
+        It lacks the measured h1/h0, or too few runs have it.
     """
     from pipeline.reduce.results import csv_text, write_text_if_changed
 
@@ -116,14 +128,14 @@ def fit_campaign(out_dir: Path, settings: ModelSettings = ModelSettings(), *,
         lines.append(f"alpha_u = {alpha_u:g} (given, not fitted); {constants}")
     else:
         if "shock_depth_ratio" not in results:
-            raise InputError(results_csv, "shock_depth_ratio", "no such column (the measured h1/h0 "
-                             "to fit on); give alpha_u to write comparison.csv without a fit")
+            raise NothingToFit(results_csv, "shock_depth_ratio", "no such column (the measured h1/h0 "
+                               "to fit on); give alpha_u to write comparison.csv without a fit")
         try:
             fit = fit_alpha_u(numeric_column(results, "froude"), open_fraction(results),
                               numeric_column(results, "shock_depth_ratio"), k=k,
                               density_ratio=ratio, fit_k=settings.fit_k)
-        except ValueError as exc:
-            raise InputError(results_csv, "shock_depth_ratio", str(exc)) from None
+        except ValueError as exc:  # too few runs with Fr, B and h1/h0
+            raise NothingToFit(results_csv, "shock_depth_ratio", str(exc)) from None
         alpha_u, k = fit.alpha_u, fit.k
         lines += describe_fit(fit, settings, results)
     table = comparison_table(results, alpha_u=alpha_u, k=k, density_ratio=ratio,

@@ -48,7 +48,6 @@ class StageResult:
     status: str = "ran"
     note: str = ""
     seconds: float = 0.0
-    lines: list[str] = field(default_factory=list)  # more to show than the note (the fit)
 
     @property
     def failed(self) -> list[RunOutcome]:
@@ -158,29 +157,28 @@ def run_model(campaign: Path, out: Path, log: RunLog) -> StageResult:
     results, or no run with a measured h1/h0; not a failure, a campaign without video has
     none) or ``failed`` (campaign.toml invalid, or a defect; the earlier comparison.csv stays).
     """
-    from pipeline.analytical.campaign_fit import campaign_model_settings, fit_campaign
+    from pipeline.analytical.campaign_fit import NothingToFit, campaign_model_settings, fit_campaign
+
+    def fit():
+        try:
+            return fit_campaign(out, campaign_model_settings(campaign))
+        except NothingToFit as exc:
+            return exc
+
     start = time.perf_counter()
     result = StageResult("model")
     if not (out / "results.csv").is_file():
         result.status, result.note = "skipped", "no results.csv to fit (no run reduced)"
     else:
-        settings, error = isolated(lambda: campaign_model_settings(campaign), stage="model", run_id="-",
-                                   out_dir=out)
+        fitted, error = isolated(fit, stage="model", run_id="-", out_dir=out)
         if error:
-            result.status, result.note = "failed", error
+            result.status, result.note = "failed", f"{error}; the earlier comparison.csv, if any, is kept"
+        elif isinstance(fitted, NothingToFit):
+            result.status, result.note = "skipped", f"nothing to fit: {fitted}"
         else:
-            fitted, error = isolated(lambda: fit_campaign(out, settings), stage="model", run_id="-",
-                                     out_dir=out)
-            if error:
-                nothing = "shock_depth_ratio" in error
-                result.status = "skipped" if nothing else "failed"
-                result.note = f"nothing to fit: {error}" if nothing else f"{error}; the earlier comparison.csv, if any, is kept"
-            else:
-                result.status = "fitted" if fitted.written else "unchanged"
-                result.wrote = fitted.written
-                first = next((line for line in fitted.lines if "alpha_u =" in line), "").strip()
-                result.note = f"{first}; {fitted.path.name} {'written' if fitted.written else 'unchanged'}"
-                result.lines = fitted.lines
+            result.status = "fitted" if fitted.written else "unchanged"
+            result.wrote = fitted.written
+            result.note = f"{fitted.headline}; {fitted.path.name} {'written' if fitted.written else 'unchanged'}"
     result.seconds = time.perf_counter() - start
     log.event("model", "-", result.status, result.note, result.seconds)
     return result

@@ -38,6 +38,27 @@ class VideoResult:
         }
 
 
+def view_of(manifest: Manifest) -> tuple[tuple[float, float], float, float, float]:
+    """The markers' x range and top z, the barrier's x and the depth station's x, m.
+
+    Raises
+    ------
+    ManifestError
+        The depth station is not inside the view upstream of the barrier.
+    """
+    video = manifest.data["video"]
+    xz = np.array([m["xz_m"] for m in video["markers"]], dtype=float)
+    x_view, z_top = (float(xz[:, 0].min()), float(xz[:, 0].max())), float(xz[:, 1].max())
+    x_barrier = float(manifest.data["barrier"]["x_m"])
+    x_station = float(video["depth_station_x_m"])
+    upper = min(x_view[1], x_barrier)
+    if not x_view[0] < x_station < upper:
+        raise ManifestError(manifest.display_path, "video.depth_station_x_m",
+                            f"{x_station:g} m is not inside the view ({x_view[0]:g}..{upper:g} m) "
+                            "upstream of the barrier")
+    return x_view, z_top, x_barrier, x_station
+
+
 def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug_dir: Path | None = None,
                       debug_every: int = 10) -> VideoResult:
     """Analyse the ``[video]`` of a run whose sensor channels are calibrated and aligned.
@@ -57,13 +78,7 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
         video["markers"], source.shape, file=manifest.display_path,
         camera_matrix=video.get("camera_matrix"), distortion=video.get("distortion"),
     )
-    xz = np.array([m["xz_m"] for m in video["markers"]], dtype=float)
-    x_view, z_top = (float(xz[:, 0].min()), float(xz[:, 0].max())), float(xz[:, 1].max())
-    x_barrier = float(manifest.data["barrier"]["x_m"])
-    x_station = float(video["depth_station_x_m"])
-    if not x_view[0] < x_station < min(x_view[1], x_barrier):
-        raise ManifestError(manifest.display_path, "video.depth_station_x_m",
-                            f"{x_station:g} m is not inside the view ({x_view[0]:g}..{min(x_view[1], x_barrier):g} m) upstream of the barrier")
+    x_view, z_top, x_barrier, x_station = view_of(manifest)
     sync = video.get("sync", {})
     overlay = None if debug_dir is None else OverlayWriter(
         debug_dir, geometry, x_station=x_station, x_barrier=x_barrier, z_top=z_top, every=debug_every)
