@@ -295,7 +295,6 @@ def test_campaign_file_copied_and_validated(example, tmp_path, capsys):
 
 def test_serials_with_calibrations_file(lab, tmp_path):
     """A sensor's serial column stays a serial; the calibrations file goes to the new campaign."""
-    pytest.importorskip("pipeline.calibrations")
     calibrations = tmp_path / "calibrations.toml"
     calibrations.write_text('schema = "flume-calibrations/1"\n\n[[calibrations]]\nserial = "PT-1"\n'
                             'gain = 9.9\noffset = -4.9\nunit = "kPa"\nvalid_from = 2026-01-01\n'
