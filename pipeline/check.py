@@ -226,11 +226,12 @@ def _check_heights(manifest: Manifest, result: RunCheck) -> None:
 
 def _check_video(manifest: Manifest, result: RunCheck) -> None:
     """The video opens (one frame read) with enough frames, its markers fit a well conditioned
-    homography in its frame, and the depth station lies in view."""
+    homography in its frame, the depth station lies in view and a mask's polygons are valid."""
     from pipeline.video.analysis import view_of
     from pipeline.video.frames import open_frames
     from pipeline.video.geometry import BedGeometry
-    from pipeline.video.track import BACKGROUND_FRAMES
+    from pipeline.video.segment import mask_cells
+    from pipeline.video.track import BACKGROUND_FRAMES, analysis_grid
 
     video = manifest.data["video"]
     shown = f"{manifest.run_dir.name}/{video['file']}"
@@ -243,7 +244,13 @@ def _check_video(manifest: Manifest, result: RunCheck) -> None:
         if len(source) < BACKGROUND_FRAMES and (source.kind != "video" or len(source) > 1):
             result.add(shown, "video.file", f"only {len(source)} frames; at least "
                                             f"{BACKGROUND_FRAMES} are needed for the background")
-        result.attempt(lambda: BedGeometry.from_markers(
+        geometry = result.attempt(lambda: BedGeometry.from_markers(
             video["markers"], source.shape, file=manifest.display_path,
             camera_matrix=video.get("camera_matrix"), distortion=video.get("distortion")))
-    result.attempt(lambda: view_of(manifest))  # the analysis's own rule for the station
+    view = result.attempt(lambda: view_of(manifest))  # the analysis's own rule for the station
+    if source is not None and geometry is not None and view is not None and video.get("mask"):
+        # the mask's polygons on the grid the tracker uses, checked as the analysis checks them
+        x_view, z_top, x_barrier, x_station = view
+        result.attempt(lambda: mask_cells(analysis_grid(geometry, x_view, z_top, x_barrier, x_station),
+                                          video["mask"], geometry.frame_shape,
+                                          file=manifest.display_path))

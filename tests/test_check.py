@@ -133,6 +133,10 @@ CASES = {
     "height above the barrier": (
         B20, _heights(B20, "0.015", "0.045", "0.075", "0.35"),
         f"{M20}: sensors[3].height_m: 0.35 m is not on the barrier face"),
+    "mask vertex outside the frame": (
+        B20, _rename(B20, "run.toml", "depth_station_x_m = 2.3",
+                     "depth_station_x_m = 2.3\nmask = [{ px = [[0, 0], [40, 0], [40, 9999]] }]"),
+        f"{M20}: video.mask[0].px"),
     "markers collinear": (
         B30, lambda c: _collinear(c / B30 / "run.toml"),
         f"{M30}: video.markers: the markers' xz_m are (nearly) collinear"),

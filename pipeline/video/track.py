@@ -55,6 +55,15 @@ class Tracks:
     grid: BedGrid | None = None
 
 
+def analysis_grid(geometry: BedGeometry, x_view: tuple[float, float], z_top_m: float,
+                  x_barrier_m: float, x_station_m: float) -> BedGrid:
+    """The rectified grid :func:`analyse` tracks on: the view up to the barrier face, one cell
+    per pixel at the station, but none finer than MIN_CELL_M (finer cells tell nothing more
+    about a flow centimetres deep and cost time on large frames)."""
+    step = max(1.0 / geometry.pixels_per_metre(x_station_m, 0.5 * z_top_m), MIN_CELL_M)
+    return BedGrid.covering(geometry, (x_view[0], min(x_view[1], x_barrier_m)), z_top_m, step)
+
+
 def analyse(
     source: FrameSource,
     geometry: BedGeometry,
@@ -84,10 +93,8 @@ def analyse(
         The manifest's ``video.mask`` polygons (:func:`~pipeline.video.segment.mask_cells`);
         its errors name ``manifest_file``.
     """
-    # one cell per pixel, but none finer than MIN_CELL_M: finer cells tell nothing more about a
-    # flow centimetres deep and cost time on large frames
-    step = max(1.0 / geometry.pixels_per_metre(x_station_m, 0.5 * z_top_m), MIN_CELL_M)
-    grid = BedGrid.covering(geometry, (x_view[0], min(x_view[1], x_barrier_m)), z_top_m, step)
+    grid = analysis_grid(geometry, x_view, z_top_m, x_barrier_m, x_station_m)
+    step = grid.step_m
     masked = mask_cells(grid, mask, geometry.frame_shape, file=manifest_file) if mask else None
     station = np.abs(grid.x_m - x_station_m) <= max(STATION_HALF_WIDTH_M, step)
     station_columns = np.flatnonzero(station)
