@@ -113,7 +113,7 @@ def test_ctrl_c_ends_with_one_line_exit_130_and_a_log_entry(tmp_path, command):
         write_csv_run(campaign, f"R{i:02d}")
     proc = _cli(command, str(campaign), "--out", str(out))
     code, err = _interrupt_when(proc, lambda: len(list((out / "runs").glob("R*.h5"))) >= 2)
-    assert code == 130, err
+    assert code in (130, -signal.SIGINT), err  # a shell reports both as 130 (see test_faults)
     assert err.splitlines()[-1] == f"pipeline {command}: interrupted; outputs are intact; rerun to continue"
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     log = "".join(p.read_text() for p in (out / "logs").glob("*.log"))

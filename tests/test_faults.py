@@ -177,7 +177,10 @@ def test_two_processes_on_one_out(tmp_path):
         waiting.kill()
         waiting.wait()
         raise
-    assert waiting.returncode == 130, err
+    # 130, or death by SIGINT: under `python -m`, CPython 3.11 ends a process by SIGINT when a
+    # Ctrl-C, however handled, landed inside exec()'d code (a dataclass made at an import); the
+    # installed `pipeline` script exits 130, and a shell reports both as 130
+    assert waiting.returncode in (130, -signal.SIGINT), err
     assert read_holder(out / LOCK_NAME) is None  # released on the way out
 
     both = [subprocess.Popen(command("ingest", campaign, out, "--force"), stdout=subprocess.PIPE,
