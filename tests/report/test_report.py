@@ -44,8 +44,9 @@ def test_user_text_is_escaped(example_report):
     _, _, result = example_report
     text = result.html_path.read_text("utf-8")
     page = probe(text)
-    assert "<script" not in text.lower()
-    assert "script" not in page.tags and "b" not in page.tags
+    # the page's own script and one data element per zoomable view, none from user text
+    assert text.lower().count("<script") == 1 + text.count('<script type="application/json"')
+    assert "b" not in page.tags
     assert SCRIPT_NOTE in "".join(page.text)
 
 
