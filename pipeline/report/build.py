@@ -4,14 +4,17 @@
 Steps: :func:`~pipeline.report.inputs.load_inputs` (everything optional, what is missing is
 listed), build the :class:`~pipeline.report.document.Document` (summary with the DEM slit-size
 study beside Fig. 3 when it exists, per run, numerics, the DEM replicates and sweep when they
-exist, provenance), render the PDF (which draws every figure once and keeps its PNG), then the HTML.
-Both files are written to hidden temporaries in ``OUT/report`` and renamed over the targets
-(:func:`os.replace`), so a reader never sees half a report and an earlier report stays until
-the new one is complete. Nothing is written anywhere else; the campaign folder is only read.
+exist, provenance), then, unless the document is the one the current report was built from
+(its fingerprint: every text and every figure key), draw the figures (:mod:`.drawing`: from
+the figure cache in ``OUT/report/figures``, the rest in parallel processes) and render the PDF
+and the HTML. Both files are written to hidden temporaries in ``OUT/report`` and renamed over
+the targets, so a reader never sees half a report and an earlier report stays until the new
+one is complete. Nothing is written anywhere else; the campaign folder is only read.
 """
 from __future__ import annotations
 
-import os
+import hashlib
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,10 +22,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.atomic import replacing, write_text
 from pipeline.report.dem_replicates import replicate_section
 from pipeline.report.dem_slits import slits_section
 from pipeline.report.dem_studies import sweep_section
-from pipeline.report.document import Document, Section
+from pipeline.report.document import BulletList, Document, Paragraph, Preformatted, Section, Table
+from pipeline.report.drawing import draw_figures
+from pipeline.report.figure_cache import CACHE_DIR, FigureCache, figure_key, file_stamp
 from pipeline.report.figures import model_parameters
 from pipeline.report.html import render_html
 from pipeline.report.inputs import CampaignInputs, failure_of, load_inputs
@@ -35,6 +41,9 @@ from pipeline.report.summary import summary_section
 REPORT_DIR = "report"
 HTML_NAME = "index.html"
 PDF_NAME = "report.pdf"
+#: What the current report was built from (its document's fingerprint), beside it.
+STAMP_NAME = ".built-from.json"
+_FINGERPRINT_TIME = datetime(2000, 1, 1, tzinfo=UTC)
 
 
 @dataclass
@@ -51,7 +60,11 @@ class ReportResult:
     missing : list of str
         Inputs that were absent.
     seconds : dict of str to float
-        Time of each step (load, pdf, html), s.
+        Time of each step (load, figures, pdf, html), s.
+    figures_drawn, figures_cached : int
+        Figures drawn this time and taken from the figure cache.
+    unchanged : bool
+        The document equals the one the existing report was built from: nothing was rewritten.
     """
 
     html_path: Path
@@ -61,6 +74,9 @@ class ReportResult:
     failed_runs: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
+    figures_drawn: int = 0
+    figures_cached: int = 0
+    unchanged: bool = False
 
 
 def insert_after(section: Section, anchor: str, block: Section | None) -> Section:
@@ -94,11 +110,58 @@ def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
     )
 
 
-def _temporary(target: Path) -> Path:
-    return target.with_name(f".{target.name}.tmp-{os.getpid()}")
+def _campaign_stamp(inputs: CampaignInputs) -> list:
+    """Stamps of what the campaign-wide figures are drawn from: OUT's tables and every run file."""
+    tables = sorted(p for p in inputs.out_dir.iterdir() if p.is_file() and not p.name.startswith("."))
+    return [file_stamp(p) for p in tables] + [file_stamp(r.path) for r in inputs.runs]
+
+
+def _key_campaign_figures(document: Document, inputs: CampaignInputs, options: dict) -> None:
+    """Keys for the figures that have none (campaign-wide ones): redrawn when any input changes."""
+    stamp = None
+    for figure in document.figures():
+        if not figure.key:
+            stamp = stamp if stamp is not None else _campaign_stamp(inputs)
+            figure.key = figure_key("campaign", figure.caption, figure.alt, options, stamp)
+
+
+def document_fingerprint(document: Document, options: dict) -> str:
+    """Hash of everything the report shows: every text and figure key."""
+    digest = hashlib.sha256(json.dumps(options, sort_keys=True, default=str).encode())
+
+    def add(text: str) -> None:
+        digest.update(text.encode("utf-8", "surrogatepass"))
+        digest.update(b"\0")
+
+    def walk(blocks: list) -> None:
+        for block in blocks:
+            if isinstance(block, Section):
+                add(block.title)
+                walk(block.blocks)
+            elif isinstance(block, Paragraph | Preformatted):
+                add(getattr(block, "title", "") + block.text + getattr(block, "kind", ""))
+            elif isinstance(block, BulletList):
+                add("\n".join(block.items))
+            elif isinstance(block, Table):
+                add(json.dumps([block.columns, block.rows, block.caption, block.row_kinds, block.row_links]))
+            else:
+                add(f"figure {block.key} {block.caption}")
+
+    add(document.title + document.subtitle + document.footer)
+    walk(document.sections)
+    return digest.hexdigest()
+
+
+def _read_stamp(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text("utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: float | None = None,
+                 paper: str = "a4", force: bool = False, workers: int | None = None,
                  progress: Callable[[str], None] | None = None) -> ReportResult:
     """Build ``OUT/report/index.html`` and ``OUT/report/report.pdf``.
 
@@ -112,6 +175,13 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     alpha_u : float, optional
         alpha_u of eq. 5 for the model curves (default: comparison.csv's fit, else
         :data:`pipeline.report.figures.DEFAULT_ALPHA_U`).
+    paper : {"a4", "letter"}
+        The PDF's paper size.
+    force : bool
+        Rebuild even when the document equals the one the existing report was built from, and
+        redraw every figure (the figure cache is bypassed, then refilled).
+    workers : int, optional
+        Processes drawing the figures that are not in the cache (default: the available cores).
     progress : callable, optional
         Called with a line of text per step.
 
@@ -125,24 +195,46 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     result = ReportResult(report_dir / HTML_NAME, report_dir / PDF_NAME)
     start = time.perf_counter()
     inputs = load_inputs(out_dir, campaign_dir)
+    options = {"alpha_u": alpha_u, "paper": paper}
+    # the fingerprint is taken of the document as built at a fixed time: only the inputs count
+    timeless = build_document(inputs, alpha_u=alpha_u, built_utc=_FINGERPRINT_TIME)
+    _key_campaign_figures(timeless, inputs, options)
+    fingerprint = document_fingerprint(timeless, options)
     document = build_document(inputs, alpha_u=alpha_u)
+    _key_campaign_figures(document, inputs, options)
     result.failed_runs = [r.run_id for r in inputs.runs if failure_of(inputs, r)]
     result.missing = list(inputs.missing)
     result.seconds["load"] = time.perf_counter() - start
+    stamp_path = report_dir / STAMP_NAME
+    stamp = _read_stamp(stamp_path)
+    if (not force and stamp.get("fingerprint") == fingerprint and result.html_path.is_file()
+            and result.pdf_path.is_file()):
+        result.unchanged = True
+        result.pdf_pages = int(stamp.get("pdf_pages", 0))
+        result.html_bytes = result.html_path.stat().st_size
+        result.figures_cached = len(document.figures())
+        if progress:
+            progress("unchanged: the report was built from these inputs")
+        return result
 
-    tmp_pdf, tmp_html = _temporary(result.pdf_path), _temporary(result.html_path)
-    try:
+    start = time.perf_counter()
+    cache = FigureCache(report_dir / CACHE_DIR)
+    figures = document.figures()
+    counts = draw_figures(figures, None if force else cache, workers=workers, progress=progress)
+    if force:
+        for figure in figures:
+            cache.store(figure)
+    result.figures_drawn, result.figures_cached = counts.drawn, counts.cached
+    result.seconds["figures"] = time.perf_counter() - start
+    with replacing(result.pdf_path) as tmp_pdf, replacing(result.html_path) as tmp_html:
         start = time.perf_counter()
-        result.pdf_pages = render_pdf(document, tmp_pdf, progress=progress)
+        result.pdf_pages = render_pdf(document, tmp_pdf, paper=paper, progress=progress)
         result.seconds["pdf"] = time.perf_counter() - start
         start = time.perf_counter()
         text = render_html(document).encode("utf-8")
         tmp_html.write_bytes(text)
         result.html_bytes = len(text)
         result.seconds["html"] = time.perf_counter() - start
-        os.replace(tmp_pdf, result.pdf_path)
-        os.replace(tmp_html, result.html_path)
-    finally:
-        tmp_pdf.unlink(missing_ok=True)
-        tmp_html.unlink(missing_ok=True)
+    write_text(stamp_path, json.dumps({"fingerprint": fingerprint, "pdf_pages": result.pdf_pages}))
+    cache.prune({f.key for f in figures})
     return result

@@ -61,6 +61,13 @@ class Table:
         Columns of free text (left-aligned, wrapped in HTML); the others are right-aligned.
     row_kinds : list of str, optional
         Per row, ``""`` or a paragraph kind (``"failure"`` marks a failed run).
+    row_links : list of str, optional
+        Per row, the anchor (section id) its first cell links to, or ``""``.
+    filter_columns : tuple of int
+        Columns the HTML page offers as filters (a value list each); every table there sorts by
+        any column.
+    wide : bool
+        A wide table: the PDF sets it on landscape pages.
     """
 
     columns: list[str]
@@ -68,6 +75,9 @@ class Table:
     caption: str = ""
     text_columns: set[int] = field(default_factory=lambda: {0})
     row_kinds: list[str] | None = None
+    row_links: list[str] | None = None
+    filter_columns: tuple[int, ...] = ()
+    wide: bool = False
 
 
 @dataclass
@@ -93,8 +103,15 @@ class Figure:
         The rendered PNG, filled in by the PDF renderer (or :func:`render_png`).
     error : str
         Why the figure could not be drawn, when it could not (the report says so).
-    vector : bool
-        Whether the PDF gets the figure as vectors (else as its PNG: faster, for many figures).
+    key : str
+        Fingerprint of everything the figure shows (inputs, options, code version): figures with
+        equal keys are equal, so a drawn figure is kept under its key and not drawn again.
+        ``""``: not cached.
+    traces : callable, optional
+        Returns the JSON-able series of the figure's interactive view in the HTML page
+        (:mod:`pipeline.report.interactive`); None when the figure has none.
+    trace_data : dict or None
+        What ``traces`` returned, filled in with :attr:`png`.
     """
 
     draw: Callable[[], Any]
@@ -102,7 +119,9 @@ class Figure:
     alt: str = ""
     png: bytes | None = None
     error: str = ""
-    vector: bool = True
+    key: str = ""
+    traces: Callable[[], Any] | None = None
+    trace_data: dict | None = None
 
 
 Block = Paragraph | BulletList | Table | Preformatted | Figure

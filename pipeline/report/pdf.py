@@ -1,265 +1,363 @@
-"""Render a :class:`~pipeline.report.document.Document` to PDF with matplotlib's ``PdfPages``.
+"""Render a :class:`~pipeline.report.document.Document` to a print-ready PDF with ReportLab.
 
-Why matplotlib: it is already a dependency (the figures are matplotlib's), needs no browser or
-system library, and writes vector figures with embedded TrueType fonts (``pdf.fonttype`` 42),
-so the PDF's text is extractable. Text pages are laid out here: A4 portrait, headings,
-wrapped paragraphs, monospace tables (split into column groups when too wide) and
-preformatted text, flowing over as many pages as needed. Each figure gets a page of its own,
-topped by its section title and caption.
+Why ReportLab: it lays out flowing text, tables and images on pages (keeping a heading with what
+follows it, repeating a table's header on each page, numbering pages), which a plotting library
+does not. Layout: one paper size (A4, or US Letter), a title page with the campaign summary and
+the contents, every top-level section on a new page, headings kept with their figure, figures
+scaled to the text width (from the PNG drawn once for both outputs: :mod:`.drawing`), wide
+tables on landscape pages of the same paper and split into column groups below
+:data:`MIN_TABLE_PT`, "page i of N" on every page and a bookmark per section.
 
-While rendering, each figure's PNG (for the HTML page) is saved from the same drawing, so a
-figure is drawn once for both outputs.
+Fonts: DejaVu Sans and Sans Mono, shipped with matplotlib, embedded as TrueType (Greek symbols,
+± and ≤ print; the text stays extractable).
 """
 from __future__ import annotations
 
 import io
-import textwrap
 from collections.abc import Callable
 from pathlib import Path
-
-import numpy as np
+from xml.sax.saxutils import escape
 
 from pipeline.report.document import (
     BulletList,
     Document,
     Figure,
-    FigureUnavailable,
     Paragraph,
     Preformatted,
     Section,
     Table,
 )
-from pipeline.report.style import plot_style
 
-PAGE_W_IN, PAGE_H_IN = 8.27, 11.69  # A4
-MARGIN_IN = 0.6
-#: Average glyph width of DejaVu Sans / Sans Mono as a fraction of the font size.
-GLYPH_EM = {"sans-serif": 0.58, "monospace": 0.61}
+#: Paper sizes by name, (width, height) in points.
+PAPERS = {"a4": (595.2756, 841.8898), "letter": (612.0, 792.0)}
+MARGIN_PT = 46.0
 COLOURS = {"text": "#1d2733", "note": "#1f5f9e", "warning": "#9a5b00", "failure": "#a3262a", "missing": "#5b6675"}
-PNG_DPI = 110
-#: Smallest font size of a table, pt; wider tables are split into column groups.
-MIN_TABLE_PT = 5.5
-#: Height of the title strip added above a figure on its PDF page, in.
-FIGURE_STRIP_IN = 0.75
+#: Table text size, pt, and the smallest it may shrink to before a table is split into column groups.
+TABLE_PT, MIN_TABLE_PT = 8.0, 7.0
+#: Widest a free-text table column may grow before its text wraps, pt.
+MAX_TEXT_COLUMN_PT = 170.0
+FONT, BOLD, MONO, MONO_BOLD = "DejaVuSans", "DejaVuSans-Bold", "DejaVuSansMono", "DejaVuSansMono-Bold"
 
 
-class TextPages:
-    """Lines of text flowing down A4 pages of a ``PdfPages`` file."""
+def _register_fonts() -> None:
+    import matplotlib
+    from reportlab.lib.fonts import addMapping
+    from reportlab.pdfbase import pdfmetrics
+    from reportlab.pdfbase.ttfonts import TTFont
 
-    def __init__(self, pdf) -> None:
-        self.pdf = pdf
-        self.figure = None
-        self.y_in = 0.0
-        self.pages = 0
-
-    def _new_page(self) -> None:
-        from matplotlib.figure import Figure as MplFigure
-
-        self.flush()
-        self.figure = MplFigure(figsize=(PAGE_W_IN, PAGE_H_IN))
-        self.y_in = MARGIN_IN
-
-    def flush(self) -> None:
-        """Write the current text page, if it holds anything."""
-        if self.figure is not None:
-            self.pdf.savefig(self.figure)
-            self.pages += 1
-            self.figure = None
-
-    def space(self, inches: float) -> None:
-        if self.figure is not None:
-            self.y_in += inches
-
-    def line(self, text: str, size: float = 9.0, *, family: str = "sans-serif", weight: str = "normal",
-             colour: str = COLOURS["text"], indent_in: float = 0.0) -> None:
-        """One line (no wrapping), on a new page when the current one is full."""
-        height = size * 1.35 / 72.0
-        if self.figure is None or self.y_in + height > PAGE_H_IN - MARGIN_IN:
-            self._new_page()
-        self.y_in += height
-        self.figure.text((MARGIN_IN + indent_in) / PAGE_W_IN, 1.0 - self.y_in / PAGE_H_IN, text, fontsize=size,
-                         family=family, weight=weight, color=colour, va="baseline", ha="left")
-
-    def wrapped(self, text: str, size: float = 9.0, *, family: str = "sans-serif", indent_in: float = 0.0,
-                **kwargs) -> None:
-        """A paragraph wrapped to the page width (explicit line breaks kept)."""
-        width = int((PAGE_W_IN - 2 * MARGIN_IN - indent_in) * 72 / (size * GLYPH_EM[family]))
-        for raw in text.splitlines() or [""]:
-            for piece in textwrap.wrap(raw, width=max(width, 20), break_long_words=True,
-                                       replace_whitespace=False, drop_whitespace=True) or [""]:
-                self.line(piece, size, family=family, indent_in=indent_in, **kwargs)
-
-    def need(self, inches: float) -> None:
-        """Start a new page unless ``inches`` remain on this one."""
-        if self.figure is None or self.y_in + inches > PAGE_H_IN - MARGIN_IN:
-            self._new_page()
+    if FONT in pdfmetrics.getRegisteredFontNames():
+        return
+    folder = Path(matplotlib.get_data_path()) / "fonts" / "ttf"
+    for name in (FONT, BOLD, MONO, MONO_BOLD):
+        pdfmetrics.registerFont(TTFont(name, str(folder / f"{name}.ttf")))
+    addMapping(FONT, 0, 0, FONT)
+    addMapping(FONT, 1, 0, BOLD)
+    addMapping(MONO, 0, 0, MONO)
+    addMapping(MONO, 1, 0, MONO_BOLD)
 
 
-def _table_lines(table: Table) -> list[tuple[list[int], int]]:
-    """Column groups (indices, repeating the first column) that fit the page at >= MIN_TABLE_PT."""
-    widths = [max([len(c)] + [len(r[i]) for r in table.rows if i < len(r)]) for i, c in enumerate(table.columns)]
-    usable = (PAGE_W_IN - 2 * MARGIN_IN) * 72 / (MIN_TABLE_PT * GLYPH_EM["monospace"])
-    groups, current, used = [], [0], widths[0] + 2 if widths else 0
-    for i in range(1, len(widths)):
-        if used + widths[i] + 2 > usable and len(current) > 1:
-            groups.append(current)
-            current, used = [0], widths[0] + 2
-        current.append(i)
-        used += widths[i] + 2
-    groups.append(current)
-    return [(g, sum(widths[i] + 2 for i in g)) for g in groups]
+def _styles() -> dict:
+    from reportlab.lib import colors
+    from reportlab.lib.styles import ParagraphStyle
+
+    base = ParagraphStyle("text", fontName=FONT, fontSize=9, leading=12, textColor=colors.HexColor(COLOURS["text"]),
+                          spaceAfter=4)
+    styles = {kind: ParagraphStyle(kind, parent=base, textColor=colors.HexColor(colour))
+              for kind, colour in COLOURS.items()}
+    styles.update(
+        title=ParagraphStyle("title", parent=base, fontName=BOLD, fontSize=22, leading=27, spaceAfter=10),
+        subtitle=ParagraphStyle("subtitle", parent=styles["missing"], fontSize=10, leading=13, spaceAfter=18),
+        h1=ParagraphStyle("h1", parent=base, fontName=BOLD, fontSize=15, leading=19, spaceBefore=4, spaceAfter=8,
+                          keepWithNext=1),
+        h2=ParagraphStyle("h2", parent=base, fontName=BOLD, fontSize=12, leading=15, spaceBefore=10, spaceAfter=5,
+                          keepWithNext=1),
+        h3=ParagraphStyle("h3", parent=base, fontName=BOLD, fontSize=10.5, leading=13, spaceBefore=8, spaceAfter=4,
+                          keepWithNext=1),
+        caption=ParagraphStyle("caption", parent=styles["missing"], fontSize=7.5, leading=9.5, spaceAfter=10),
+        cell=ParagraphStyle("cell", parent=base, fontSize=TABLE_PT, leading=TABLE_PT * 1.2, spaceAfter=0),
+        mono=ParagraphStyle("mono", parent=base, fontName=MONO, fontSize=6.5, leading=8, spaceAfter=6),
+        contents=ParagraphStyle("contents", parent=base, leftIndent=12, spaceAfter=2),
+    )
+    return styles
 
 
-def render_table(pages: TextPages, table: Table) -> None:
-    """A table as monospace lines: right-aligned numbers, left-aligned text columns."""
-    widths = [max([len(c)] + [len(r[i]) for r in table.rows if i < len(r)]) for i, c in enumerate(table.columns)]
-    if table.caption:
-        pages.wrapped(table.caption, 8.0, colour=COLOURS["missing"])
-    for group, chars in _table_lines(table):
-        size = min(8.0, (PAGE_W_IN - 2 * MARGIN_IN) * 72 / (max(chars, 1) * GLYPH_EM["monospace"]))
+def _text(text: str) -> str:
+    """Plain text as ReportLab paragraph markup (escaped; line breaks kept)."""
+    return escape(str(text)).replace("\n", "<br/>")
 
-        def cells(values: list[str], group=group) -> str:
+
+class _Builder:
+    """Flowables of one document, for page size ``paper`` (points)."""
+
+    def __init__(self, paper: tuple[float, float]) -> None:
+        self.paper = paper
+        self.styles = _styles()
+        self.width = paper[0] - 2 * MARGIN_PT
+        self.height = paper[1] - 2 * MARGIN_PT - 14  # the footer line
+        self.landscape_width = paper[1] - 2 * MARGIN_PT
+        self.story: list = []
+        self.bookmarks = 0
+        self.landscape = False
+
+    def heading(self, title: str, level: int) -> None:
+        from reportlab.platypus import Paragraph as P
+
+        style = self.styles[f"h{min(level, 3)}"]
+        flowable = P(_text(title), style)
+        flowable.outline = (title, level - 1, f"s{self.bookmarks}")  # read by the template (bookmarks)
+        self.bookmarks += 1
+        self.story.append(flowable)
+
+    def paragraph(self, text: str, kind: str = "text") -> None:
+        from reportlab.platypus import Paragraph as P
+
+        self.story.append(P(_text(text), self.styles.get(kind, self.styles["text"])))
+
+    def bullets(self, block: BulletList) -> None:
+        from reportlab.platypus import Paragraph as P
+
+        style = self.styles.get(block.kind, self.styles["text"])
+        for item in block.items:
+            self.story.append(P(_text(item), style, bulletText="•"))
+
+    def preformatted(self, block: Preformatted) -> None:
+        from reportlab.platypus import Paragraph as P
+        from reportlab.platypus import Preformatted as Pre
+
+        if block.title:
+            self.story.append(P(_text(block.title), self.styles["h3"]))
+        chars = int(self.width / (6.5 * 0.61))
+        self.story.append(Pre(block.text, self.styles["mono"], maxLineLength=chars, newLineChars=""))
+
+    def figure(self, block: Figure) -> None:
+        from reportlab.lib.utils import ImageReader
+        from reportlab.platypus import Image, KeepTogether
+        from reportlab.platypus import Paragraph as P
+
+        if block.png is None:
+            self.paragraph(f"Figure not shown: {block.error or 'the figure was not drawn'}", "missing")
+            return
+        reader = ImageReader(io.BytesIO(block.png))
+        w_px, h_px = reader.getSize()
+        caption = P(_text(block.caption), self.styles["caption"]) if block.caption else None
+        room = self.height - (caption.wrap(self.width, self.height)[1] if caption else 0) - 60  # a heading above
+        scale = min(self.width / w_px, room / h_px)
+        image = Image(io.BytesIO(block.png), width=w_px * scale, height=h_px * scale)
+        image.hAlign = "CENTER"
+        self.story.append(KeepTogether([image, caption] if caption else [image]))
+
+    def table(self, block: Table) -> None:
+        from reportlab.platypus import NextPageTemplate, PageBreak
+
+        if block.wide:
+            self.turn(landscape=True)
+        width = self.landscape_width if block.wide else self.width
+        if block.caption:
+            self.paragraph(block.caption, "caption")
+        for group in self._column_groups(block, width):
+            self.story.append(self._table_part(block, group, width))
+        if block.wide:
+            self.turn(landscape=False)
+
+    def turn(self, landscape: bool) -> None:
+        """Continue on a new landscape (or portrait) page, unless already on one."""
+        from reportlab.platypus import NextPageTemplate, PageBreak
+
+        if landscape != self.landscape:
+            self.story += [NextPageTemplate("landscape" if landscape else "portrait"), PageBreak()]
+            self.landscape = landscape
+
+    def _widths(self, block: Table, size: float) -> list[float]:
+        from reportlab.pdfbase.pdfmetrics import stringWidth
+
+        widths = []
+        for i, column in enumerate(block.columns):
+            cells = [column] + [row[i] for row in block.rows if i < len(row)]
+            widest = max(stringWidth(str(c), BOLD if c is column else FONT, size) for c in cells) + 8
+            widths.append(min(widest, MAX_TEXT_COLUMN_PT) if i in block.text_columns else widest)
+        return widths
+
+    def _column_groups(self, block: Table, width: float) -> list[list[int]]:
+        """Columns per part: all at once when they fit at >= MIN_TABLE_PT, else groups repeating column 0."""
+        widths = self._widths(block, MIN_TABLE_PT)
+        if sum(widths) <= width:
+            return [list(range(len(block.columns)))]
+        groups, current, used = [], [0], widths[0]
+        for i in range(1, len(widths)):
+            if used + widths[i] > width and len(current) > 1:
+                groups.append(current)
+                current, used = [0], widths[0]
+            current.append(i)
+            used += widths[i]
+        return groups + [current]
+
+    def _table_part(self, block: Table, group: list[int], width: float):
+        from reportlab.lib import colors
+        from reportlab.lib.styles import ParagraphStyle
+        from reportlab.platypus import Paragraph as P
+        from reportlab.platypus import Table as RLTable
+        from reportlab.platypus import TableStyle
+
+        all_widths = self._widths(block, TABLE_PT)
+        natural = sum(all_widths[i] for i in group)
+        size = max(MIN_TABLE_PT, min(TABLE_PT, TABLE_PT * width / natural))
+        widths = [w * size / TABLE_PT for w in (all_widths[i] for i in group)]
+        cell = ParagraphStyle("c", parent=self.styles["cell"], fontSize=size, leading=size * 1.2)
+        head = ParagraphStyle("h", parent=cell, fontName=BOLD)
+
+        def cells(values: list[str], style) -> list:
             out = []
             for i in group:
                 value = values[i] if i < len(values) else ""
-                out.append(value.ljust(widths[i]) if i in table.text_columns else value.rjust(widths[i]))
-            return "  ".join(out)
+                out.append(P(_text(value), style) if i in block.text_columns else str(value))
+            return out
 
-        pages.need(size * 1.35 / 72 * min(len(table.rows) + 2, 6))
-        pages.line(cells(table.columns), size, family="monospace", weight="bold")
-        for r, row in enumerate(table.rows):
-            kind = (table.row_kinds or [""] * len(table.rows))[r]
-            pages.line(cells(row), size, family="monospace", colour=COLOURS.get(kind, COLOURS["text"]))
-        pages.space(0.12)
-
-
-def compact_png(data: bytes) -> bytes:
-    """The PNG as an 8-bit palette image (plots have few colours: 3-4 times smaller)."""
-    from PIL import Image
-
-    image = Image.open(io.BytesIO(data)).convert("RGB")
-    buffer = io.BytesIO()
-    image.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(buffer, format="PNG", optimize=True)
-    return buffer.getvalue() if buffer.tell() < len(data) else data
-
-
-def _raster_page(png: bytes, width_in: float, height_in: float):
-    """A figure holding the PNG at its size, for a PDF page (much faster than redrawing it)."""
-    from matplotlib.figure import Figure as MplFigure
-    from PIL import Image
-
-    fig = MplFigure(figsize=(width_in, height_in))
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.imshow(np.asarray(Image.open(io.BytesIO(png)).convert("RGB")), interpolation="none")
-    ax.set_axis_off()
-    return fig
+        data = [cells(block.columns, head)] + [cells(row, cell) for row in block.rows]
+        commands = [
+            ("FONT", (0, 0), (-1, 0), BOLD, size), ("FONT", (0, 1), (-1, -1), FONT, size),
+            ("ALIGN", (0, 0), (-1, -1), "RIGHT"), ("VALIGN", (0, 0), (-1, -1), "TOP"),
+            ("LINEBELOW", (0, 0), (-1, 0), 0.6, colors.HexColor("#5b6675")),
+            ("ROWBACKGROUNDS", (0, 1), (-1, -1), [colors.white, colors.HexColor("#f3f5f8")]),
+            ("TOPPADDING", (0, 0), (-1, -1), 1.5), ("BOTTOMPADDING", (0, 0), (-1, -1), 1.5),
+            ("LEFTPADDING", (0, 0), (-1, -1), 3), ("RIGHTPADDING", (0, 0), (-1, -1), 3),
+        ]
+        for j, i in enumerate(group):
+            if i in block.text_columns:
+                commands.append(("ALIGN", (j, 0), (j, -1), "LEFT"))
+        for r, kind in enumerate(block.row_kinds or []):
+            if kind in COLOURS and kind != "text":
+                commands.append(("TEXTCOLOR", (0, r + 1), (-1, r + 1), colors.HexColor(COLOURS[kind])))
+        table = RLTable(data, colWidths=widths, repeatRows=1, hAlign="LEFT")
+        table.setStyle(TableStyle(commands))
+        return table
 
 
-def figure_to_outputs(block: Figure, pdf, heading: str) -> None:
-    """Draw a figure once: keep its PNG in ``block.png`` and add it as a PDF page with a title strip.
+def _walk(builder: _Builder, section: Section, level: int) -> None:
+    from reportlab.platypus import PageBreak
 
-    A vector figure is saved to the PDF as vectors; a raster one (per-run figures: many, with
-    long records) as its PNG, which costs a fraction of a second redraw.
-    """
-    try:
-        fig = block.draw()
-    except FigureUnavailable as exc:
-        block.error = str(exc)
-        return
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=PNG_DPI)
-    block.png = compact_png(buffer.getvalue())
-    if not block.vector:
-        fig = _raster_page(block.png, *fig.get_size_inches())
-    _add_title_strip(fig, heading, block.caption)
-    pdf.savefig(fig)
-
-
-def _add_title_strip(fig, heading: str, caption: str) -> None:
-    """Grow the figure at the top and write the heading and caption there (PDF page only)."""
-    width, height = fig.get_size_inches()
-    lines = textwrap.wrap(caption, width=int(width * 72 / (7.5 * GLYPH_EM["sans-serif"]))) if caption else []
-    strip = FIGURE_STRIP_IN + 0.13 * max(len(lines) - 2, 0)
-    fig.set_layout_engine("none")  # keep the positions the constrained layout found
-    scale = height / (height + strip)
-    for ax in fig.axes:
-        box = ax.get_position()
-        ax.set_position([box.x0, box.y0 * scale, box.width, box.height * scale])
-    for text in fig.texts:
-        x, y = text.get_position()
-        text.set_position((x, y * scale))
-    fig.set_size_inches(width, height + strip)
-    top = height + strip
-    fig.text(0.3 / width, 1 - 0.3 / top, heading, fontsize=10, weight="bold", va="baseline")
-    for i, piece in enumerate(lines):
-        fig.text(0.3 / width, 1 - (0.5 + 0.13 * i) / top, piece, fontsize=7.5, color=COLOURS["missing"],
-                 va="baseline")
+    first = section.blocks[0] if section.blocks else None
+    if isinstance(first, Table) and first.wide:
+        builder.turn(landscape=True)  # the heading goes with its table onto the landscape page
+    elif level == 1:
+        builder.turn(landscape=False)
+        builder.story.append(PageBreak())
+    builder.heading(section.title, level)
+    for block in section.blocks:
+        if isinstance(block, Section):
+            _walk(builder, block, level + 1)
+        elif isinstance(block, Paragraph):
+            builder.paragraph(block.text, block.kind)
+        elif isinstance(block, BulletList):
+            builder.bullets(block)
+        elif isinstance(block, Table):
+            builder.table(block)
+        elif isinstance(block, Preformatted):
+            builder.preformatted(block)
+        elif isinstance(block, Figure):
+            builder.figure(block)
 
 
-def render_pdf(document: Document, path: Path, *, progress: Callable[[str], None] | None = None) -> int:
+def _title_page(builder: _Builder, document: Document) -> None:
+    """Title, subtitle, the summary's opening paragraphs (counts, missing inputs) and the contents."""
+    from reportlab.platypus import Paragraph as P
+    from reportlab.platypus import Spacer
+
+    styles = builder.styles
+    builder.story += [Spacer(1, 60), P(_text(document.title), styles["title"])]
+    if document.subtitle:
+        builder.story.append(P(_text(document.subtitle), styles["subtitle"]))
+    first = document.sections[0] if document.sections else None
+    for block in first.blocks if first else []:
+        if isinstance(block, Section):
+            break
+        if isinstance(block, Paragraph):
+            builder.paragraph(block.text, block.kind)
+        elif isinstance(block, BulletList):
+            builder.bullets(block)
+    builder.story += [Spacer(1, 14), P("Contents", styles["h2"])]
+    sub_style = styles["contents"].clone("c2", leftIndent=26, fontSize=8)
+    for section in document.sections:
+        builder.story.append(P(_text(section.title), styles["contents"]))
+        subs = [s.title for s in section.blocks if isinstance(s, Section)]
+        if section.anchor in ("per-run", "provenance") and subs:  # one entry per run: one line here
+            builder.story.append(P(_text(f"{len(subs)} runs: {', '.join(t.removeprefix('Run ') for t in subs)}"),
+                                   sub_style))
+        else:
+            builder.story += [P(_text(title), sub_style) for title in subs]
+    if document.footer:
+        builder.story += [Spacer(1, 14), P(_text(document.footer), styles["caption"])]
+
+
+def _numbered_canvas(title: str):
+    """A canvas class that writes "title — page i of N" at the foot of every page once N is known."""
+    from reportlab.pdfgen.canvas import Canvas
+
+    class NumberedCanvas(Canvas):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._pages: list[dict] = []
+
+        def showPage(self):  # noqa: N802 (ReportLab's name)
+            self._pages.append(dict(self.__dict__))
+            self._startPage()
+
+        def save(self):
+            total = len(self._pages)
+            for state in self._pages:
+                self.__dict__.update(state)
+                width, _ = self._pagesize
+                self.setFont(FONT, 7.5)
+                self.setFillColorRGB(0.36, 0.4, 0.46)
+                self.drawString(MARGIN_PT, MARGIN_PT * 0.55, title)
+                self.drawRightString(width - MARGIN_PT, MARGIN_PT * 0.55, f"page {self._pageNumber} of {total}")
+                super().showPage()
+            super().save()
+
+    return NumberedCanvas
+
+
+def render_pdf(document: Document, path: Path, *, paper: str = "a4",
+               progress: Callable[[str], None] | None = None) -> int:
     """Write ``document`` to ``path`` (the caller makes the write atomic); returns the page count.
 
     Parameters
     ----------
     document : Document
+        With its figures drawn (:func:`pipeline.report.drawing.draw_figures`).
     path : Path
-        Target file (written in place; :func:`pipeline.report.build.build_report` passes a temporary).
+    paper : {"a4", "letter"}
     progress : callable, optional
-        Called with each top-level section's title as it is rendered.
+        Called once with a line of text before the layout.
     """
-    from matplotlib.backends.backend_pdf import PdfPages
+    from reportlab import rl_config
+    from reportlab.platypus import BaseDocTemplate, Frame, PageTemplate
 
-    with plot_style(), PdfPages(path, metadata={"Title": document.title, "Creator": "flume-pipeline report"}) as pdf:
-        pages = TextPages(pdf)
-        figure_pages = 0
-        pages.line(document.title, 18, weight="bold")
-        if document.subtitle:
-            pages.wrapped(document.subtitle, 9, colour=COLOURS["missing"])
-        pages.space(0.2)
-        pages.line("Contents", 12, weight="bold")
-        for section in document.sections:
-            pages.line(section.title, 9, indent_in=0.2)
+    rl_config.useA85 = 0  # binary streams: ASCII85 (pure Python here) cost most of the layout time
+    if paper not in PAPERS:
+        raise ValueError(f"paper must be one of {', '.join(PAPERS)}, not {paper!r}")
+    _register_fonts()
+    size = PAPERS[paper]
+    builder = _Builder(size)
+    _title_page(builder, document)
+    for section in document.sections:
+        _walk(builder, section, 1)
+    if progress:
+        progress(f"PDF: laying out {len(builder.story)} blocks on {paper.upper()} pages")
 
-        def walk(section: Section, level: int, trail: str) -> None:
-            nonlocal figure_pages
-            if level == 1:
-                pages.flush()  # every top-level section starts on a new page
-            pages.need(0.6)
-            pages.space(0.1)
-            pages.line(section.title, {1: 15, 2: 12.5}.get(level, 10.5), weight="bold")
-            pages.space(0.05)
-            for block in section.blocks:
-                if isinstance(block, Section):
-                    walk(block, level + 1, f"{trail} — {block.title}" if trail else block.title)
-                elif isinstance(block, Paragraph):
-                    pages.wrapped(block.text, 9, colour=COLOURS.get(block.kind, COLOURS["text"]))
-                    pages.space(0.06)
-                elif isinstance(block, BulletList):
-                    for item in block.items:
-                        pages.wrapped(f"• {item}", 8.5, colour=COLOURS.get(block.kind, COLOURS["text"]),
-                                      indent_in=0.15)
-                    pages.space(0.06)
-                elif isinstance(block, Table):
-                    render_table(pages, block)
-                elif isinstance(block, Preformatted):
-                    if block.title:
-                        pages.line(block.title, 9, weight="bold")
-                    pages.wrapped(block.text, 6.5, family="monospace")
-                    pages.space(0.08)
-                elif isinstance(block, Figure):
-                    pages.flush()  # keep document order: the text so far goes first
-                    figure_to_outputs(block, pdf, trail)
-                    if block.error:
-                        pages.wrapped(f"Figure not shown: {block.error}", 9, colour=COLOURS["missing"])
-                    else:
-                        figure_pages += 1
+    class Template(BaseDocTemplate):
+        def afterFlowable(self, flowable):  # noqa: N802 (ReportLab's name): bookmarks per heading
+            outline = getattr(flowable, "outline", None)
+            if outline:
+                text, level, key = outline
+                self.canv.bookmarkPage(key)
+                self.canv.addOutlineEntry(text, key, level=level, closed=level > 0)
 
-        for section in document.sections:
-            if progress:
-                progress(section.title)
-            walk(section, 1, section.title)
-        if document.footer:
-            pages.space(0.2)
-            pages.wrapped(document.footer, 7.5, colour=COLOURS["missing"])
-        pages.flush()
-        return pages.pages + figure_pages
+    landscape = (size[1], size[0])
+    frame = Frame(MARGIN_PT, MARGIN_PT, size[0] - 2 * MARGIN_PT, size[1] - 2 * MARGIN_PT, id="portrait")
+    wide = Frame(MARGIN_PT, MARGIN_PT, landscape[0] - 2 * MARGIN_PT, landscape[1] - 2 * MARGIN_PT, id="landscape")
+    template = Template(str(path), pagesize=size, leftMargin=MARGIN_PT, rightMargin=MARGIN_PT, topMargin=MARGIN_PT,
+                        bottomMargin=MARGIN_PT, title=document.title, creator="flume-pipeline report",
+                        pageTemplates=[PageTemplate("portrait", [frame], pagesize=size),
+                                       PageTemplate("landscape", [wide], pagesize=landscape)])
+    template.build(builder.story, canvasmaker=_numbered_canvas(document.title))
+    return template.page

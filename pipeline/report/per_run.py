@@ -13,8 +13,10 @@ from pipeline.report.document import (
     Table,
     anchor_for,
 )
+from pipeline.report.figure_cache import figure_key, file_stamp
 from pipeline.report.formatting import RESULTS_LAYOUT, TEXT_COLUMNS, format_number, format_value_u
 from pipeline.report.inputs import CampaignInputs, RunInputs, failure_of
+from pipeline.report.interactive import sensor_traces
 from pipeline.report.keyframes import key_frames, key_frames_figure, video_path
 from pipeline.report.run_figures import sensors_figure, video_figure
 
@@ -88,24 +90,26 @@ def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
     else:
         section.add(Paragraph("DEM vs experiment: no DEM replicate for this run.", "missing"))
     cutoff = format_number((run.reduced or {}).get("lowpass_hz"))
-    section.add(Figure(lambda: sensors_figure(run),
-                       caption=f"Run {run.run_id}: barrier sensors raw (thin) and filtered (thick; the "
-                       f"reduction's zero-phase low-pass, cutoff {cutoff} Hz) with the arrival (dashed) and "
-                       "P_peak (▼); F'(t) with F'_peak; the pressure profile at F'_peak; basal sensors; trigger.",
-                       alt=f"sensor time histories of {run.run_id}", vector=False))
+    stamp = file_stamp(run.path)  # a run's figures show its run file only (key frames: and its video)
+    caption = (f"Run {run.run_id}: barrier sensors raw (thin) and filtered (thick; the reduction's zero-phase "
+               f"low-pass, cutoff {cutoff} Hz) with the arrival (dashed) and P_peak (▼); F'(t) with F'_peak; the "
+               "pressure profile at F'_peak; basal sensors; trigger.")
+    section.add(Figure(lambda: sensors_figure(run), caption=caption, alt=f"sensor time histories of {run.run_id}",
+                       key=figure_key("sensors", stamp, caption), traces=lambda: sensor_traces(run)))
     if run.run.tracks:
-        section.add(Figure(lambda: video_figure(run),
-                           caption=f"Run {run.run_id}: video tracks on the DAQ clock. (a) front position with "
-                           "the velocity fit window (shaded) and the tangent of the fit at impact (slope v); "
-                           "(b) depth at the station with h and h1; (c) material height at the face and the "
-                           "runup.", alt=f"video tracks of {run.run_id}", vector=False))
+        caption = (f"Run {run.run_id}: video tracks on the DAQ clock. (a) front position with the velocity fit "
+                   "window (shaded) and the tangent of the fit at impact (slope v); (b) depth at the station with "
+                   "h and h1; (c) material height at the face and the runup.")
+        section.add(Figure(lambda: video_figure(run), caption=caption, alt=f"video tracks of {run.run_id}",
+                           key=figure_key("video", stamp, caption)))
         path, reason = video_path(run, inputs.campaign_dir)
         draw = _unavailable(f"key frames skipped: {reason}") if path is None else _key_frames_draw(
             run, inputs.campaign_dir)
-        section.add(Figure(draw, caption=f"Run {run.run_id}: key frames (approach, impact, runup maximum) with "
-                           "the detected front (green), the depth station (blue, dashed) and the barrier face "
-                           "(orange) drawn through the bed-to-pixel homography of the manifest markers.",
-                           alt=f"key frames of {run.run_id}", vector=False))
+        caption = (f"Run {run.run_id}: key frames (approach, impact, runup maximum) with the detected front "
+                   "(green), the depth station (blue, dashed) and the barrier face (orange) drawn through the "
+                   "bed-to-pixel homography of the manifest markers.")
+        section.add(Figure(draw, caption=caption, alt=f"key frames of {run.run_id}",
+                           key=figure_key("key frames", stamp, file_stamp(path), reason, caption)))
     else:
         section.add(Paragraph("No video tracks in the run file (no video, or its analysis failed).", "missing"))
     return section

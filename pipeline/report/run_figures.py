@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.report.figures import new_figure
+from pipeline.report.style import WIDTH_IN
 from pipeline.report.inputs import RunInputs
 from pipeline.report.style import SENSOR_COLOURS
 
@@ -50,7 +50,7 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tupl
     return tt, yy
 
 
-def _number(values: dict | None, key: str) -> float:
+def number(values: dict | None, key: str) -> float:
     try:
         value = float((values or {}).get(key, np.nan))
     except (TypeError, ValueError):
@@ -83,15 +83,15 @@ def filtered_channels(run: RunInputs) -> dict[str, np.ndarray]:
     return out
 
 
-def _barrier_channels(run: RunInputs):
+def barrier_channels(run: RunInputs):
     channels = [c for c in run.run.channels.values() if c.kind in BARRIER_KINDS]
     return sorted(channels, key=lambda c: float(c.meta.get("height_m", np.inf)))
 
 
 def _plot_pressures(ax, run: RunInputs, filtered: dict[str, np.ndarray], zoom: bool) -> None:
     reduced = run.reduced
-    t_a = _number(reduced, "arrival_time_s")
-    for i, channel in enumerate(_barrier_channels(run)):
+    t_a = number(reduced, "arrival_time_s")
+    for i, channel in enumerate(barrier_channels(run)):
         colour = SENSOR_COLOURS[i % len(SENSOR_COLOURS)]
         t, y = channel.t, channel.values / 1e3
         if zoom and np.isfinite(t_a):
@@ -110,7 +110,7 @@ def _plot_pressures(ax, run: RunInputs, filtered: dict[str, np.ndarray], zoom: b
             ax.plot(*envelope(t, f), color=colour, lw=1.2, label=f"{channel.name} filtered")
     if np.isfinite(t_a):
         ax.axvline(t_a, color="k", ls="--", lw=0.9, label=f"arrival {t_a:.4f} s")
-    t_p, p_p = _number(reduced, "p_peak_time_s"), _number(reduced, "p_peak_pa")
+    t_p, p_p = number(reduced, "p_peak_time_s"), number(reduced, "p_peak_pa")
     if np.isfinite(t_p) and np.isfinite(p_p):
         ax.plot([t_p], [p_p / 1e3], "kv", ms=7, label=f"P_peak {p_p / 1e3:.3g} kPa")
     ax.set_xlabel("time after trigger t (s)")
@@ -124,10 +124,10 @@ def _plot_force(ax, run: RunInputs) -> None:
     else:
         ax.plot(*envelope(series["time_s"], series["force_per_width_n_per_m"]), color="#0072B2", lw=1,
                 label="F'(t), integrated profile")
-        t_f, f = _number(run.reduced, "f_peak_time_s"), _number(run.reduced, "f_peak_n_per_m")
+        t_f, f = number(run.reduced, "f_peak_time_s"), number(run.reduced, "f_peak_n_per_m")
         if np.isfinite(t_f) and np.isfinite(f):
             ax.plot([t_f], [f], "kv", ms=7, label=f"F'_peak {f:.4g} N/m")
-        static = _number(run.reduced, "static_f_n_per_m")
+        static = number(run.reduced, "static_f_n_per_m")
         if np.isfinite(static):
             ax.axhline(static, color="0.4", ls=":", lw=1, label=f"static {static:.3g} N/m")
         ax.legend(loc="upper right")
@@ -136,8 +136,8 @@ def _plot_force(ax, run: RunInputs) -> None:
 
 
 def _plot_profile(ax, run: RunInputs, filtered: dict[str, np.ndarray]) -> None:
-    t_f = _number(run.reduced, "f_peak_time_s")
-    channels = _barrier_channels(run)
+    t_f = number(run.reduced, "f_peak_time_s")
+    channels = barrier_channels(run)
     heights = [c.meta.get("height_m") for c in channels]
     if not np.isfinite(t_f) or not channels or any(h is None for h in heights):
         why = "no F'_peak (run not reduced)" if not np.isfinite(t_f) else "no barrier sensors with heights"
@@ -175,6 +175,16 @@ def _plot_basal(ax, run: RunInputs) -> None:
     ax.set_ylabel("basal stress (kPa)")
 
 
+def _fixed_figure(height_in: float, **margins):
+    """A figure with fixed margins: per-run figures are many and alike, and a constrained
+    layout cost about a third of each one's drawing time for the same look."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(WIDTH_IN, height_in))
+    fig.subplots_adjust(**{"left": 0.07, "right": 0.98, **margins})
+    return fig
+
+
 def sensors_figure(run: RunInputs):
     """Sensor time histories, F'(t) and the profile at F'_peak of one run (3 x 2 panels).
 
@@ -182,7 +192,7 @@ def sensors_figure(run: RunInputs):
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(9.0)
+    fig = _fixed_figure(9.0, bottom=0.055, top=0.965, hspace=0.42, wspace=0.2)
     axes = fig.subplots(3, 2)
     filtered = filtered_channels(run)
     _plot_pressures(axes[0, 0], run, filtered, zoom=False)
@@ -214,7 +224,7 @@ def video_figure(run: RunInputs):
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(3.6)
+    fig = _fixed_figure(3.6, bottom=0.14, top=0.91, wspace=0.3)
     ax_front, ax_depth, ax_face = fig.subplots(1, 3)
     tracks, video = run.run.tracks, run.run.attrs.get("video") or {}
     m = video.get("measurements", {}) if isinstance(video, dict) else {}
@@ -223,10 +233,10 @@ def video_figure(run: RunInputs):
         for ax in (ax_front, ax_depth, ax_face):
             ax.text(0.5, 0.5, "no video tracks", transform=ax.transAxes, ha="center", color="0.4")
         return fig
-    x_b = _number(video, "x_barrier_m")
+    x_b = number(video, "x_barrier_m")
     ax_front.plot(t, tracks.get("front_x_m", np.full_like(t, np.nan)), ".", ms=2, color="#0072B2", label="front x_f")
     window = m.get("fit_window_s") or [np.nan, np.nan]
-    v, t_i = _number(m, "velocity_m_s"), _number(m, "impact_time_s")
+    v, t_i = number(m, "velocity_m_s"), number(m, "impact_time_s")
     if all(np.isfinite(window)):
         ax_front.axvspan(*window, color="#E69F00", alpha=0.25, lw=0, label="fit window")
     if np.isfinite(v) and np.isfinite(t_i) and np.isfinite(x_b):
@@ -243,11 +253,11 @@ def video_figure(run: RunInputs):
     ax_depth.plot(t, 1e3 * tracks.get("depth_station_m", np.full_like(t, np.nan)), ".", ms=2, color="#009E73",
                   label="depth at the station")
     for key, label in (("depth_m", "h (approach)"), ("shock_depth_m", "h1 (behind shock)")):
-        value = _number(m, key)
+        value = number(m, key)
         if np.isfinite(value):
             ax_depth.axhline(1e3 * value, color="0.3", ls=":" if key == "depth_m" else "--", lw=0.9,
                              label=f"{label} {1e3 * value:.1f} mm")
-    shock_t = _number(m, "shock_arrival_s")
+    shock_t = number(m, "shock_arrival_s")
     if np.isfinite(shock_t):
         ax_depth.axvline(shock_t, color="#CC79A7", lw=0.9, label="shock arrival")
     ax_depth.set_xlabel("time after trigger t (s)")
@@ -257,7 +267,7 @@ def video_figure(run: RunInputs):
 
     ax_face.plot(t, 1e3 * tracks.get("face_height_m", np.full_like(t, np.nan)), ".", ms=2, color="#D55E00",
                  label="height at the face")
-    runup, t_r = _number(m, "runup_m"), _number(m, "runup_time_s")
+    runup, t_r = number(m, "runup_m"), number(m, "runup_time_s")
     if np.isfinite(runup):
         ax_face.plot([t_r], [1e3 * runup], "kv", ms=6, label=f"runup {1e3 * runup:.1f} mm")
     ax_face.set_xlabel("time after trigger t (s)")

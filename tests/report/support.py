@@ -78,14 +78,15 @@ def write_results(out: Path, run_ids: list[str], seed: int = 1, failed: tuple[st
     return path
 
 
-def write_synthetic_runs(out: Path, n: int, samples: int = 20000) -> list[str]:
-    """``n`` run files without video (Run.from_arrays + write_run): barrier and trigger channels."""
+def write_synthetic_runs(out: Path, n: int, samples: int = 20000, start: int = 0) -> list[str]:
+    """``n`` run files without video (Run.from_arrays + write_run): barrier and trigger channels,
+    numbered from ``start``."""
     from pipeline.run import Run
     from pipeline.store import write_run
 
     t = np.arange(samples) / 5000.0 - 0.5
     ids = []
-    for i in range(n):
+    for i in range(start, start + n):
         run_id = f"S{i:03d}"
         load = 1e4 * np.exp(-((t - 1.0) / 0.1) ** 2) * (t > 0.9)
         channels = {

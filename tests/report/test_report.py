@@ -113,7 +113,11 @@ def test_html_renders_in_headless_chromium(example_report, tmp_path):
 
 def test_report_writes_only_the_report_folder(example_report):
     campaign, out, result = example_report
-    assert sorted(p.name for p in (out / "report").iterdir()) == ["index.html", "report.pdf"]
+    # the two outputs, what they were built from, and the figure cache (nothing else, no temporaries)
+    assert sorted(p.name for p in (out / "report").iterdir()) == [".built-from.json", "figures", "index.html",
+                                                                  "report.pdf"]
+    cached = {p.suffix for p in (out / "report" / "figures").iterdir()}
+    assert cached <= {".png", ".json", ".err"} and ".png" in cached
     assert not list(campaign.rglob("report*"))
 
 
