@@ -3,8 +3,10 @@ filters, collapsed run sections with user text that looks like markup, and trace
 from __future__ import annotations
 
 import io
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from pipeline.report.document import Document, Figure, Paragraph, Section, Table, anchor_for
 from pipeline.report.interactive import shared_x
@@ -55,9 +57,29 @@ def trace_data(seed: int, name: str = "P1") -> dict:
     ]}
 
 
-def sample_document(trace_runs: int = 2) -> Document:
-    """Summary (results table, a plain table), per-run sections (the first ``trace_runs`` with a
-    zoomable view) and an R05 section whose run failed."""
+def campaign_results_table(tmp: Path, n: int = 12) -> Table:
+    """The report's own results table (all its columns, "value ± u" cells) of ``n`` synthetic
+    runs: as wide as the real one."""
+    from report.support import write_results
+
+    from pipeline.report.formatting import results_rows
+    from pipeline.report.html import LIST_SEPARATOR
+
+    ids = [f"I{20 + 5 * (i % 2)}-C0{4 + 2 * (i % 2)}-b{i:02d}" for i in range(n)]
+    path = write_results(tmp, ids, failed=(ids[1],))
+    table = pd.read_csv(path, keep_default_na=False)
+    table["flags"] = [LIST_SEPARATOR.join(f) for f in (["reduce_failed", "no_video"], [], ["clock_unsynced"])
+                      * n][:n] if n else []
+    header, rows = results_rows(table)
+    filters = tuple(i for i, c in enumerate(header) if c in ("barrier", "θ (deg)", "Cs (–)", "flags"))
+    return Table(header, rows, caption="all columns", text_columns={i for i, c in enumerate(header)
+                                                                     if c in ("run", "barrier", "flags")},
+                 row_links=[""] * len(rows), filter_columns=filters, wide=True)
+
+
+def sample_document(trace_runs: int = 2, wide: Table | None = None) -> Document:
+    """Summary (results table, a plain table, ``wide`` when given), per-run sections (the first
+    ``trace_runs`` with a zoomable view) and an R05 section whose run failed."""
     png = png_bytes()
     rows = [[r, BARRIERS[r], ANGLES[r], SPEEDS[r], FLAGS[r]] for r in RUNS]
     results = Table(COLUMNS, rows, caption="results", text_columns={0, 1, 4},
@@ -66,6 +88,8 @@ def sample_document(trace_runs: int = 2) -> Document:
     summary = Section("Campaign summary", "campaign-summary")
     summary.add(Section("Results", "results", [results]))
     summary.add(Section("Other", "other", [Table(["name", "n"], [["b", "10"], ["a", "9"], ["c", "—"]])]))
+    if wide is not None:
+        summary.add(Section("All columns", "all-columns", [wide]))
     per_run = Section("Per run", "per-run")
     for i, run in enumerate(RUNS):
         section = per_run.add(Section(f"Run {run}", anchor_for("run", run)))
