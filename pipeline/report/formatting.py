@@ -6,6 +6,8 @@ Presentation only: values are shown, scaled to a readable unit where the header 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from numbers import Integral
 from typing import Any
 
 #: Shown for a value that is absent or could not be determined.
@@ -51,6 +53,53 @@ def format_number(value: Any, digits: int = 4) -> str:
     if value is None or isinstance(value, float) or value == "":
         return MISSING if value is None or value == "" or math.isnan(value) else str(value)
     return str(value)
+
+
+def format_value(value: Any, digits: int = 6) -> str:
+    """Any stored value as plain text, never a Python repr.
+
+    None, NaN and "" are :data:`MISSING`; booleans yes/no; integers in full, other numbers with
+    ``digits`` significant digits; lists joined with ", "; mappings as "key: value" pairs joined
+    with "; " (nested keys dotted, :func:`flatten`).
+
+    Examples
+    --------
+    >>> format_value({"lowpass_hz": None, "window": {"s": 0.02}, "sensors": ["P1", "P2"]})
+    'lowpass_hz: —; window.s: 0.02; sensors: P1, P2'
+    """
+    if hasattr(value, "tolist") and not isinstance(value, str):  # numpy scalars and arrays
+        value = value.tolist()
+    if value is None or value == "":
+        return MISSING
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, Integral):
+        return str(value)
+    if isinstance(value, float):
+        return format_number(value, digits)
+    if isinstance(value, Mapping):
+        return "; ".join(f"{key}: {text}" for key, text in flatten(value, digits=digits)) or MISSING
+    if isinstance(value, list | tuple | set):
+        return ", ".join(format_value(item, digits) for item in value) or MISSING
+    return str(value)
+
+
+def flatten(mapping: Mapping, prefix: str = "", digits: int = 6) -> list[tuple[str, str]]:
+    """(dotted key, :func:`format_value` text) per leaf of a nested mapping, in its order.
+
+    Examples
+    --------
+    >>> flatten({"video": {"fps": 240.0, "flags": []}, "seed": 7})
+    [('video.fps', '240'), ('video.flags', '—'), ('seed', '7')]
+    """
+    rows: list[tuple[str, str]] = []
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping) and value:
+            rows += flatten(value, f"{name}.", digits)
+        else:
+            rows.append((name, format_value(value, digits)))
+    return rows
 
 
 def format_value_u(value: Any, u: Any, scale: float = 1.0) -> str:
