@@ -94,15 +94,16 @@ def replicate_section(inputs: CampaignInputs) -> Section | None:
     alpha = numbers(table, "alpha_u")
     walls, particles = numbers(table, "dem_wall_s"), numbers(table, "dem_n_particles")
     section.add(Paragraph(
-        f"{len(table)} runs replicated in the DEM (`pipeline dem`; scene, virtual sensors and rules in "
+        f"{len(table)} runs replicated in the DEM (“pipeline dem”; scene, virtual sensors and rules in "
         f"docs/dem_replicate.md), reduced by the same rules as the experiments: "
         f"{format_number(np.nanmin(particles))}–{format_number(np.nanmax(particles))} grains, "
         f"{format_number(np.nansum(walls), 3)} s of wall time in all. alpha_u of eq. 5 in comparison.csv "
-        "(fitted on the replicates by `pipeline dem`, on the experiments by `pipeline model fit`): "
+        "(fitted on the replicates by “pipeline dem”, on the experiments by “pipeline model fit”): "
         f"{format_number(alpha[0], 3) if alpha.size else '—'}; the largest |eq. 5 − DEM| / DEM of the depth "
         f"behind the shock over the replicates is "
         f"{format_number(100 * worst[0], 3) if worst.size and np.isfinite(worst[0]) else '—'} % (the reference "
-        "paper reports < 15.6 % on steady flows; short surges never form its steady shock, see the sweep)."))
+        "paper reports < 15.6 % on steady flows; short surges never form its steady shock, which the "
+        "steady-inflow DEM runup sweep of docs/dem_studies.md tests)."))
     run_ids = table["run_id"].to_numpy()
     columns, cells = ["run"], [[str(r)] for r in run_ids]
     for column, label in PAIRS:
@@ -165,8 +166,8 @@ def approach_section(table: pd.DataFrame) -> Section:
     missing = [c for c in ("dem_velocity_match_rel_dev", "dem_depth_match_rel_dev", "dem_approach_ok")
                if c not in table]
     if missing:
-        section.add(Paragraph(f"comparison.csv lacks {', '.join(missing)} (written by an older `pipeline dem`): "
-                              "no approach match to show; run `pipeline dem OUT` again.", "missing"))
+        section.add(Paragraph(f"comparison.csv lacks {', '.join(missing)}, as an older “pipeline dem” wrote it: "
+                              "no approach match to show; run “pipeline dem OUT” again.", "missing"))
         return section
     rows, kinds = [], []
     for record in table.to_dict("records"):
@@ -249,8 +250,8 @@ def prediction_section(table: pd.DataFrame, inputs: CampaignInputs) -> Section:
     section = Section("DEM prediction vs experiment", "dem-prediction")
     present, lacking = _predicted(table)
     if not present:
-        section.add(Paragraph("comparison.csv has no DEM verdicts (written by an older `pipeline dem`): run "
-                              "`pipeline dem OUT` again to compare the prediction with the experiment.", "missing"))
+        section.add(Paragraph("comparison.csv has no DEM verdicts, as an older “pipeline dem” wrote it: run "
+                              "“pipeline dem OUT” again to compare the prediction with the experiment.", "missing"))
         return section
     section.add(Paragraph(_counts_text(table, present)))
     if lacking:
@@ -308,5 +309,5 @@ def prediction_figure(table: pd.DataFrame, inputs: CampaignInputs, present: list
     handles = [Line2D([], [], ls="none", ms=6, mec=style["color"], label=verdict, **style)
                for verdict, style in VERDICT_STYLE.items()]
     handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label="1:1"))
-    axes[0].legend(handles=handles, loc="upper left", fontsize=7)  # in an axes: the PDF's title strip moves axes only
+    axes[0].legend(handles=handles, loc="upper left", fontsize=7)  # a free corner of a 1:1 panel
     return fig

@@ -16,7 +16,7 @@ import pandas as pd
 
 from pipeline.report.dem_replicates import stored_bool, text_cell
 from pipeline.report.document import Figure, Paragraph, Section, Table
-from pipeline.report.figures import BAND_HIGH_MIN, new_figure, numbers
+from pipeline.report.figures import BAND_HIGH_MIN, legend_outside, line_labels, new_figure, numbers
 from pipeline.report.formatting import MISSING, format_number, format_value_u
 from pipeline.report.style import GROUP_COLOURS, GROUP_MARKERS, group_key, group_text
 from pipeline.studies.slits import CLAIMS_COLUMNS, SLITS_CLAIMS_CSV, SLITS_CSV, SLITS_SUMMARY_CSV
@@ -46,15 +46,15 @@ def _read(path: Path, required: tuple[str, ...], *, text: bool = False) -> tuple
     """The table at ``path`` and ``""``, or None and why it cannot be shown. ``text``: every cell
     as written (``n/a`` stays text)."""
     if not path.is_file():
-        return None, f"{path.name} is absent (written by `pipeline dem slits` with the summary)."
+        return None, f"{path.name} is absent: “pipeline dem slits” writes it with the summary."
     try:
         table = pd.read_csv(path, dtype=str, keep_default_na=False) if text else pd.read_csv(path)
     except (OSError, ValueError) as exc:
-        return None, f"{path.name} cannot be read ({exc})."
+        return None, f"{path.name} cannot be read: {exc}"
     missing = [c for c in required if c not in table]
     if missing:
         return None, (f"{path.name} lacks the columns {', '.join(missing)}: written by another version? "
-                      "Run `pipeline dem slits` again.")
+                      "Run “pipeline dem slits” again.")
     if table.empty:
         return None, f"{path.name} holds no rows."
     return table, ""
@@ -86,8 +86,7 @@ def _spread(table: pd.DataFrame, column: str) -> np.ndarray:
 
 def _mark_critical(ax) -> None:
     ax.axvline(BAND_HIGH_MIN, color="0.35", ls="--", lw=0.9, zorder=1)
-    ax.text(BAND_HIGH_MIN, 1.0, f" {BAND_HIGH_MIN:g} (critical, paper)", transform=ax.get_xaxis_transform(),
-            va="top", fontsize=7)
+    line_labels(ax, {BAND_HIGH_MIN: f"{BAND_HIGH_MIN:g} (critical, paper)"})
 
 
 def slits_figure(table: pd.DataFrame):
@@ -113,13 +112,14 @@ def slits_figure(table: pd.DataFrame):
                         marker=GROUP_MARKERS[i % len(GROUP_MARKERS)], ms=5, lw=1, capsize=3, label=legend)
             drawn = True
         if drawn:
-            ax.set_xlim(left=-0.3)
+            ax.set_xlim(-0.3, max(np.nanmax(x, initial=0.0) + 0.3, BAND_HIGH_MIN + 0.6))
         else:
             ax.text(0.5, 0.5, f"no case has {column}", ha="center", va="center", transform=ax.transAxes,
                     color="0.4")
-    drawn = [ax for ax in axes if ax.get_legend_handles_labels()[0]]
-    if drawn:  # one legend, in an axes: the PDF's title strip moves axes only
-        drawn[0].legend(loc="best", fontsize=7, title="group (θ-Cs)", title_fontsize=7)
+    drawn = [ax for ax in axes[1::2] if ax.get_legend_handles_labels()[0]] or [
+        ax for ax in axes if ax.get_legend_handles_labels()[0]]
+    if drawn:  # one legend, right of a right-hand panel, outside the data
+        legend_outside(drawn[0], fontsize=7, title="group (θ-Cs)", title_fontsize=7)
     return fig
 
 
@@ -140,7 +140,8 @@ def summary_table(table: pd.DataFrame) -> Table:
     return Table([header for _, header, _ in layout], rows,
                  text_columns={i for i, (c, _, _) in enumerate(layout) if c in SUMMARY_TEXT},
                  caption=f"{SLITS_SUMMARY_CSV}: replica means ± their standard deviation per group and "
-                 f"spacing (every replica in {SLITS_CSV}; the means' uncertainties alpha*_u in the CSV).")
+                 f"spacing; every replica is in {SLITS_CSV}, the means' uncertainties in the CSV's alpha1_u "
+                 "and alpha2_u.")
 
 
 def claims_table(table: pd.DataFrame) -> Table:
@@ -166,7 +167,7 @@ def _intro(table: pd.DataFrame) -> str:
     else:
         low, high = format_number(np.nanmin(replicas)), format_number(np.nanmax(replicas))
         n_text = f"{low if low == high else f'{low}–{high}'} replicas per case"
-    return ("The slit-size study by DEM (`pipeline dem slits`): per group of the reference paper's Fig. 3 "
+    return ("The slit-size study by DEM (“pipeline dem slits”): per group of the reference paper's Fig. 3 "
             f"({', '.join(names)}), one fixed approach flow against a check dam and slit dams of several b/Dmax "
             f"at the real grain size, {n_text}, each reduced by the experiment's rules." + matched
             + " Definitions: docs/dem_studies.md.")

@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from pipeline.report.document import Figure, Paragraph, Section, Table
-from pipeline.report.figures import PAPER_DEVIATION, new_figure, numbers
-from pipeline.report.formatting import format_number
+from pipeline.report.figures import PAPER_DEVIATION, legend_outside, new_figure, numbers
+from pipeline.report.formatting import MISSING, format_number, format_value
 from pipeline.studies.sweep import SWEEP_CSV, SWEEP_FIT_JSON
 
 #: Case table: (column of dem_sweep.csv, header with unit).
@@ -41,15 +41,16 @@ def _fit_text(fit: dict, table: pd.DataFrame) -> str:
     alpha = numbers(table, "alpha_u")
     alpha_u = fit.get("alpha_u", float(alpha[0]) if alpha.size else float("nan"))
     if alpha_u is None or not np.isfinite(alpha_u):
-        return f"No fit: {fit.get('message') or 'no case has a DEM h1/h0 (see the flags)'}."
+        why = str(fit.get("message") or "no case has a DEM h1/h0 (see the flags)").rstrip(". ")
+        return f"No fit: {why}."
     ci = fit.get("alpha_u_ci") or [None, None]
     ratio = fit.get("density_ratio", "measured")
-    ratio_text = "each case's measured φ1/φ0" if ratio == "measured" else f"{ratio}"
+    ratio_text = "each case's measured φ1/φ0" if ratio == "measured" else format_value(ratio, 3)
     k = fit.get("k", float(numbers(table, "k")[0]) if len(table) else 1.0)
     ci_text = (f", 95 % CI [{format_number(ci[0], 3)}, {format_number(ci[1], 3)}]"
                if ci[0] is not None else "")
     return (f"alpha_u = {format_number(alpha_u, 3)} fitted by least squares on the DEM h1/h0{ci_text}; "
-            f"k = {format_number(k, 3)}; rho1/rho0 = {ratio_text}.")
+            f"k = {format_number(k, 3)}; ρ1/ρ0 = {ratio_text}.")
 
 
 def _within_text(table: pd.DataFrame) -> str:
@@ -78,19 +79,19 @@ def _map_table(table: pd.DataFrame) -> Table:
         for b in b_values:
             sel = table[(numbers(table, "froude_set") == fr) & (numbers(table, "B") == b)]
             if sel.empty:
-                row.append("—")
+                row.append(MISSING)
                 continue
             case = sel.iloc[0]
             verdict = str(case["within_15_6"])
             if verdict in ("yes", "no"):
-                mark = "" if verdict == "yes" else " (out)"
+                mark = "" if verdict == "yes" else ", out"
                 row.append(f"{100 * float(case['deviation']):+.1f} %{mark}")
             else:
                 row.append(verdict)
         rows.append(row)
     return Table(["Fr set (–)"] + [f"B = {format_number(b, 3)}" for b in b_values], rows,
-                 caption="Deviation (eq. 5 − DEM)/DEM of h1/h0 per case; '(out)': beyond ±15.6 %; "
-                 "'no model shock': eq. 5 inadmissible; 'no DEM h1': not measured.",
+                 caption="Deviation (eq. 5 − DEM)/DEM of h1/h0 per case; “out”: beyond ±15.6 %; "
+                 "“no model shock”: eq. 5 has no admissible root; “no DEM h1”: not measured; —: no case.",
                  text_columns=set(range(1, 1 + len(b_values))))
 
 
@@ -98,8 +99,8 @@ def _case_table(table: pd.DataFrame) -> Table:
     layout = [(c, h) for c, h in CASE_LAYOUT if c in table]
     rows = []
     for record in table.to_dict("records"):
-        rows.append([str(record[c]) if c in TEXT_COLUMNS and record[c] == record[c] else
-                     format_number(record[c]) for c, _ in layout])
+        rows.append([format_value(record[c]) if c in TEXT_COLUMNS else format_number(record[c])
+                     for c, _ in layout])
     text = {i for i, (c, _) in enumerate(layout) if c in TEXT_COLUMNS}
     return Table([h for _, h in layout], rows, text_columns=text,
                  caption=f"{SWEEP_CSV}: one steady-inflow DEM case per row (all columns in the CSV).")
@@ -145,7 +146,8 @@ def sweep_figure(table: pd.DataFrame):
     ax.set_title(f"DEM runup sweep (steady inflow) and eq. 5, {title}")
     ax.set_xlim(0, grid[-1])
     ax.set_ylim(bottom=0)
-    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    if ax.get_legend_handles_labels()[0]:
+        legend_outside(ax, fontsize=7)
     return fig
 
 
@@ -168,15 +170,15 @@ def sweep_section(inputs_dir: Path) -> Section | None:
     try:
         table = pd.read_csv(path)
     except (OSError, ValueError) as exc:
-        section.add(Paragraph(f"{SWEEP_CSV} cannot be read ({exc}).", "warning"))
+        section.add(Paragraph(f"{SWEEP_CSV} cannot be read: {exc}", "warning"))
         return section
     missing = [c for c in ("froude_set", "B", "froude", "shock_depth_ratio", "within_15_6") if c not in table]
     if missing:
         section.add(Paragraph(f"{SWEEP_CSV} lacks the columns {', '.join(missing)}: written by another "
-                              "version? Run `pipeline dem sweep` again.", "warning"))
+                              "version? Run “pipeline dem sweep” again.", "warning"))
         return section
     section.add(Paragraph(
-        "Steady-inflow DEM runup tests (`pipeline dem sweep`): horizontal frictionless bed, a periodic "
+        "Steady-inflow DEM runup tests (“pipeline dem sweep”): horizontal frictionless bed, a periodic "
         "slice of one slit period, grains fed at depth h0 and velocity u0 by a conveyor, as eq. 5 "
         "assumes. h0 and u0: means at the approach station before the shock (or grains it throws "
         "upstream) arrive; h1: mean depth at the shock station once the shock has passed the approach "

@@ -26,7 +26,11 @@ DEFAULT_ALPHA_U = 0.5
 
 @dataclass(frozen=True)
 class ModelParameters:
-    """Parameters of eq. 5 for the model curves, and where they came from (shown in captions)."""
+    """Parameters of eq. 5 for the model curves, and where alpha_u came from (shown in text).
+
+    ``source`` completes "alpha_u ..." and holds no parentheses: :meth:`text` is often quoted
+    inside parentheses.
+    """
 
     alpha_u: float
     k: float = 1.0
@@ -34,8 +38,8 @@ class ModelParameters:
     source: str = ""
 
     def text(self) -> str:
-        return (f"alpha_u = {self.alpha_u:.3g}, k = {self.k:.3g}, rho1/rho0 = {self.density_ratio:.3g} "
-                f"({self.source})")
+        text = f"alpha_u = {self.alpha_u:.3g}, k = {self.k:.3g}, ρ1/ρ0 = {self.density_ratio:.3g}"
+        return f"{text}; alpha_u {self.source}" if self.source else text
 
 
 def model_parameters(comparison: pd.DataFrame | None, alpha_u: float | None = None) -> ModelParameters:
@@ -51,9 +55,9 @@ def model_parameters(comparison: pd.DataFrame | None, alpha_u: float | None = No
         return ModelParameters(alpha_u, k, ratio, "given with --alpha-u")
     fitted = first("alpha_u", float("nan"))
     if np.isfinite(fitted):
-        return ModelParameters(fitted, k, ratio, "from comparison.csv, written by `pipeline model fit`")
-    return ModelParameters(DEFAULT_ALPHA_U, k, ratio,
-                           f"stated default {DEFAULT_ALPHA_U:g}: no comparison.csv fit; not fitted to this campaign")
+        return ModelParameters(fitted, k, ratio, "fitted by “pipeline model fit”, read from comparison.csv")
+    return ModelParameters(DEFAULT_ALPHA_U, k, ratio, f"is the stated default {DEFAULT_ALPHA_U:g}, not fitted to "
+                           "this campaign: comparison.csv holds no fit")
 
 
 def numbers(table: pd.DataFrame | None, column: str) -> np.ndarray:
@@ -89,13 +93,24 @@ def _no_data(ax, text: str) -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4", wrap=True)
 
 
+def line_labels(ax, marks: dict[float, str]) -> None:
+    """Name vertical lines on a top axis: above the data, clear of it and of a legend."""
+    top = ax.secondary_xaxis("top")
+    top.set_xticks(list(marks), labels=list(marks.values()))
+    top.tick_params(labelsize=7, length=3, pad=1)
+
+
 def _mark_bands(ax) -> None:
     ax.axvspan(-0.2, BAND_LOW_MAX, color="0.92", zorder=0, lw=0)
     for x in (BAND_LOW_MAX, BAND_HIGH_MIN):
         ax.axvline(x, color="0.35", ls="--", lw=0.9, zorder=1)
-    ax.text(BAND_LOW_MAX, 1.0, f" {BAND_LOW_MAX:g}", transform=ax.get_xaxis_transform(), va="top", fontsize=7)
-    ax.text(BAND_HIGH_MIN, 1.0, f" {BAND_HIGH_MIN:g} (critical)", transform=ax.get_xaxis_transform(),
-            va="top", fontsize=7)
+    line_labels(ax, {BAND_LOW_MAX: f"{BAND_LOW_MAX:g}", BAND_HIGH_MIN: f"{BAND_HIGH_MIN:g} (critical)"})
+
+
+def legend_outside(ax, **kwargs):
+    """The legend right of ``ax``, outside it (the constrained layout makes room): it covers no
+    data and no label."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
 def fig3_figure(fig3: pd.DataFrame | None, styles: GroupStyles):
@@ -113,6 +128,7 @@ def fig3_figure(fig3: pd.DataFrame | None, styles: GroupStyles):
     """
     fig = new_figure(4.0)
     axes = fig.subplots(1, 2)
+    legend = None
     for ax, name, label in zip(axes, ("alpha1", "alpha2"),
                                ("α1 = P_peak / (ρ v²) (–)", "α2 = F'_peak / (ρ v² h) (–)"), strict=True):
         ax.set_xlabel("relative post spacing b/Dmax (–); check dam at 0")
@@ -134,10 +150,13 @@ def fig3_figure(fig3: pd.DataFrame | None, styles: GroupStyles):
             ax.errorbar(x[sel][order], y[sel][order], yerr=np.nan_to_num(u[sel][order]), color=styles.colour(key),
                         marker=styles.marker(key), ms=5, lw=1, capsize=3, label=group_text(key))
             plotted = True
+        ax.set_xlim(-0.2, max(np.nanmax(x, initial=0.0) + 0.3, BAND_HIGH_MIN + 0.6))
         if plotted:
-            ax.legend(loc="best", title="group (inclination, solid fraction)", title_fontsize=7)
+            legend = ax
         else:
             _no_data(ax, f"no run has {name}")
+    if legend is not None:  # the groups are the same in both panels: one legend, right of the last
+        legend_outside(legend, title="group", title_fontsize=7, fontsize=7)
     axes[0].set_title("(a) frontal dynamic pressure coefficient")
     axes[1].set_title("(b) peak dynamic pressure coefficient")
     return fig
@@ -262,7 +281,7 @@ def predicted_measured_figure(results: pd.DataFrame | None, styles: GroupStyles,
             ax.scatter(face[ok], energy[ok], facecolors="none", edgecolors=colour, marker=marker, s=30,
                        label=f"energy, {group_text(key)}", zorder=3)
     if dem is None:
-        ax.text(0.98, 0.02, "no DEM replicate", transform=ax.transAxes, ha="right", va="bottom", color="0.4")
+        ax.text(0.98, 0.02, "DEM not drawn", transform=ax.transAxes, ha="right", va="bottom", color="0.4")
     ax.set_xlim(0, top)
     ax.set_ylim(0, top)
     ax.set_aspect("equal")

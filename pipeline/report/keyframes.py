@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.report.figures import new_figure
+from pipeline.report.figures import legend_outside, new_figure
 from pipeline.report.inputs import RunInputs
 
 #: (label, video measurement giving the time) of the key frames, in order.
@@ -61,7 +61,7 @@ def video_path(run: RunInputs, campaign_dir: Path | None) -> tuple[Path | None, 
     if not video.get("file"):
         return None, "the run has no [video]"
     if campaign_dir is None:
-        return None, "key frames need the campaign folder: give `--campaign CAMPAIGN`"
+        return None, "key frames need the campaign folder: give “--campaign CAMPAIGN”"
     path = Path(campaign_dir) / run.run_id / video["file"]
     if not path.exists():
         return None, f"the video {run.run_id}/{video['file']} is not reachable in {campaign_dir}"
@@ -108,7 +108,7 @@ def key_frames(run: RunInputs, campaign_dir: Path | None) -> KeyFrames:
             if position >= max(rows):
                 break
     except (InputError, ManifestError, OSError, ValueError) as exc:
-        return KeyFrames(reason=f"the video could not be read ({exc})")
+        return KeyFrames(reason=f"the video could not be read: {exc}")
     frames = [(label, float(t[row]), picked[row]) for label, _, row in wanted if row in picked]
     if not frames:
         return KeyFrames(reason="the video has fewer frames than its tracks")
@@ -146,11 +146,16 @@ def key_frames_figure(run: RunInputs, frames: KeyFrames):
         if x_barrier is not None:
             line((x_barrier, 0.0), (x_barrier, z_top), "#E69F00", "barrier face")
         x_front = float(front[row]) if front is not None and row < len(front) else np.nan
+        title = f"{label}, t = {time_s:.3f} s"
         if np.isfinite(x_front):
-            line((x_front, 0.0), (x_front, z_top), "#00FF66", f"front x_f = {x_front:.3f} m")
-        ax.set_title(f"{label}, t = {time_s:.3f} s", fontsize=8)
+            line((x_front, 0.0), (x_front, z_top), "#00FF66", "detected front")
+            title += f"\nfront x_f = {x_front:.3f} m"
+        ax.set_title(title, fontsize=8)
         ax.set_xlabel("pixel u (px)")
         ax.set_ylabel("pixel v (px)")
         ax.grid(False)
-        ax.legend(loc="lower left", fontsize=5, framealpha=0.7)
+    # one legend right of the frames, not over the image
+    handles = {text: handle for ax in axes for handle, text in zip(*ax.get_legend_handles_labels(), strict=True)}
+    if handles:
+        legend_outside(axes[-1], handles=list(handles.values()), labels=list(handles), fontsize=7)
     return fig

@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.report.document import Figure, Paragraph, Section, Table
-from pipeline.report.figures import ModelParameters, new_figure, numbers, open_fraction
-from pipeline.report.formatting import format_number
+from pipeline.report.figures import (
+    ModelParameters,
+    legend_outside,
+    new_figure,
+    numbers,
+    open_fraction,
+)
+from pipeline.report.formatting import format_number, format_value
 from pipeline.report.inputs import WORK_PRECISION_CSV, CampaignInputs
 
 #: The grid of the residual table: Froude numbers and open fractions.
@@ -70,6 +76,7 @@ def work_precision_figure(table):
     dt_fraction = numbers(table, "dt_fraction")
     scales = np.unique(scale[np.isfinite(scale)]) if np.isfinite(scale).any() else np.array([np.nan])
     markers = ("o", "s", "^", "D", "v", "P")
+    legend = None
     for ax, (column, title) in zip(axes, WORK_PRECISION_ERRORS, strict=True):
         ax.set_title(title)
         ax.set_xlabel("wall time (s)")
@@ -91,11 +98,13 @@ def work_precision_figure(table):
         if drawn:
             ax.set_xscale("log")
             ax.set_yscale("log")
-            ax.legend(fontsize=7)
+            legend = ax
         else:
             ax.text(0.5, 0.5, f"no {column} > 0", ha="center", va="center", transform=ax.transAxes,
                     color="0.4")
     axes[0].set_ylabel("relative error vs the finest run (–)")
+    if legend is not None:  # the series are the same in every panel: one legend, outside the data
+        legend_outside(legend, fontsize=7, title="particle scale", title_fontsize=7)
     return fig
 
 
@@ -103,14 +112,15 @@ def _work_precision(inputs: CampaignInputs, section: Section) -> None:
     table = inputs.work_precision
     if table is None:
         section.add(Paragraph(
-            f"Absent: no DEM work-precision study in OUT ({WORK_PRECISION_CSV} not found; the DEM stage has "
-            "not produced one). The table of error against run time and its plot will appear here when it "
-            "exists.", "missing"))
+            f"Absent: no DEM work-precision study in OUT ({WORK_PRECISION_CSV} not found; “pipeline dem "
+            "convergence” writes it). The table of error against run time and its plot will appear here "
+            "when it exists.", "missing"))
         return
     columns = [str(c) for c in table.columns]
-    rows = [[format_number(v) for v in record] for record in table.itertuples(index=False)]
     text = {i for i, c in enumerate(columns) if c in ("flags", "reference")}
-    section.add(Table(columns, rows, caption=f"{WORK_PRECISION_CSV} as found (`pipeline dem convergence`).",
+    rows = [[format_value(v) if i in text or isinstance(v, bool) else format_number(v) for i, v in enumerate(record)]
+            for record in table.itertuples(index=False)]
+    section.add(Table(columns, rows, caption=f"{WORK_PRECISION_CSV} as written by “pipeline dem convergence”.",
                       text_columns=text))
     if "run_time_s" in columns and any(c in columns for c, _ in WORK_PRECISION_ERRORS):
         finest = ""
@@ -132,10 +142,11 @@ def numerics_section(inputs: CampaignInputs, params: ModelParameters) -> Section
     section = Section("Numerics", "numerics")
     solver = section.add(Section("Analytical solver (eq. 5) residuals", "solver-residuals"))
     solver.add(Paragraph(
-        "Relative residual of eq. 5 at the solver's root (closed-form cubic root polished by Newton), "
-        "|LHS − RHS| over the sum of the terms' magnitudes, i.e. a backward error (~1e-16 at rounding), "
-        f"on a grid Fr = {', '.join(f'{f:g}' for f in RESIDUAL_FROUDE)}; {params.text()}. "
-        "The root is evaluated also where it is not admissible (no upstream shock)."))
+        "Relative residual of eq. 5 at the solver's root (closed-form cubic root polished by Newton's "
+        "method): |LHS − RHS| over the sum of the terms' magnitudes, i.e. a backward error, about 1e-16 "
+        f"at rounding level, on the grid Fr = {', '.join(f'{f:g}' for f in RESIDUAL_FROUDE)} for each B "
+        f"of the table. Model parameters: {params.text()}. The root is evaluated also where it is not "
+        "admissible (no upstream shock)."))
     solver.add(Table(["B (–)", "admissible (Fr grid)", "max residual (–)", "median residual (–)"],
                      residual_rows(params), text_columns=set()))
     solver.add(Paragraph(campaign_residual(inputs, params)))

@@ -7,14 +7,14 @@ import pandas as pd
 
 from pipeline.analytical.tables import open_fraction
 from pipeline.report import figures
-from pipeline.report.document import BulletList, Figure, Paragraph, Section, Table
-from pipeline.report.formatting import format_number, results_rows
+from pipeline.report.document import BulletList, Figure, Paragraph, Section, Table, anchor_for
+from pipeline.report.formatting import MISSING, format_number, format_value, is_number, results_rows
 from pipeline.report.inputs import CampaignInputs, failure_of, result_flags
 from pipeline.report.style import GroupStyles
 
 #: Flag explanations shown under the flags table (codes of ingest, video and reduce).
 FLAG_NOTES = {
-    "no_video": "no video: v and h from [reduce] overrides or empty",
+    "no_video": "the run has no video; v and h come from the [reduce] overrides of run.toml, or are empty",
     "clock_unsynced": "video clock not synchronised to the DAQ trigger (video t = 0 taken as DAQ t = 0)",
     "sensor_saturated": "a sensor's raw record has a flat top at its maximum",
     "not_reduced": "the run file has no /reduced group",
@@ -59,7 +59,7 @@ def _counts(inputs: CampaignInputs) -> str:
 
 def _results_table(inputs: CampaignInputs) -> Table | Paragraph:
     if inputs.results is None:
-        return Paragraph("No results table: results.csv is absent (run `pipeline reduce OUT`).", "missing")
+        return Paragraph("No results table: results.csv is absent (run “pipeline reduce OUT”).", "missing")
     header, rows = results_rows(inputs.results)
     ids = inputs.results["run_id"].astype(str).tolist() if "run_id" in inputs.results else [""] * len(rows)
     kinds = []
@@ -67,9 +67,11 @@ def _results_table(inputs: CampaignInputs) -> Table | Paragraph:
         run = inputs.run(run_id)
         kinds.append("failure" if run is not None and failure_of(inputs, run) else "")
     text = {i for i, c in enumerate(header) if c in ("run", "barrier", "flags")}
+    links = [anchor_for("run", run_id) if inputs.run(run_id) is not None else "" for run_id in ids]
+    filters = tuple(i for i, c in enumerate(header) if c in ("barrier", "θ (deg)", "Cs (–)", "flags"))
     return Table(header, rows, caption="Values ± standard uncertainty (linear propagation); units in the headers; "
-                 "— not determined. h1/h0: depth behind the reflected shock over the approach depth.",
-                 text_columns=text, row_kinds=kinds)
+                 "—: not determined. h1/h0: depth behind the reflected shock over the approach depth.",
+                 text_columns=text, row_kinds=kinds, row_links=links, filter_columns=filters, wide=True)
 
 
 def _bands_table(bands: pd.DataFrame) -> Table:
@@ -77,14 +79,21 @@ def _bands_table(bands: pd.DataFrame) -> Table:
     for record in bands.to_dict("records"):
         def pct(key: str, record=record) -> str:
             value, u = record.get(key), record.get(f"{key}_u")
-            return "—" if value is None or value != value else f"{100 * value:.1f} ± {100 * (u or 0):.1f}"
-        rows.append([str(record.get("group", "")), pct("drop_low_to_mid"), pct("drop_low_to_high"),
-                     f"{format_number(record.get('paper_drop_min'), 3)}–{format_number(record.get('paper_drop_max'), 3)}",
-                     str(record.get("shows_paper_drop", "")), format_number(record.get("critical_b_over_dmax"), 3),
-                     str(record.get("critical_matches_paper", ""))])
-    return Table(["group (θ-Cs)", "α2 drop low→mid (%)", "α2 drop low→high (%)", "paper drop (–)",
+            if not is_number(value):
+                return MISSING
+            value = 100 * float(value)
+            return f"{value:.1f} ± {100 * float(u):.1f}" if is_number(u) else f"{value:.3g}"
+
+        low, high = pct("paper_drop_min"), pct("paper_drop_max")
+        rows.append([format_value(record.get("group")), pct("drop_low_to_mid"), pct("drop_low_to_high"),
+                     MISSING if MISSING in (low, high) else f"{low}–{high}",
+                     format_value(record.get("shows_paper_drop")), format_number(record.get("critical_b_over_dmax"), 3),
+                     format_value(record.get("critical_matches_paper"))])
+    return Table(["group (θ-Cs)", "α2 drop low→mid (%)", "α2 drop low→high (%)", "paper drop low→high (%)",
                   "shows paper drop", "critical b/Dmax (–)", "matches paper 3.6"], rows,
-                 caption="alpha2_bands.csv: bands b/Dmax ≤ 1.8 (low), 1.8–3.6 (mid), ≥ 3.6 (high).")
+                 text_columns={0, 4, 6},
+                 caption="alpha2_bands.csv: bands b/Dmax ≤ 1.8 (low), 1.8–3.6 (mid), ≥ 3.6 (high); drops "
+                 "± standard uncertainty; —: not determined or not applicable.")
 
 
 def _flags_table(inputs: CampaignInputs) -> Table:
@@ -93,12 +102,11 @@ def _flags_table(inputs: CampaignInputs) -> Table:
         failure = failure_of(inputs, run)
         file_flags = run.run.flags if run.run is not None else []
         video = (run.run.attrs.get("video") if run.run is not None else None) or {}
-        video_flags = video.get("flags", []) if isinstance(video, dict) else []
-        reduced_flags = (run.reduced or {}).get("flags", []) if run.reduced else []
-        rows.append([run.run_id, ", ".join(result_flags(inputs, run.run_id)) or "—",
-                     ", ".join(file_flags) or "—", ", ".join(video_flags) or "—",
-                     ", ".join(reduced_flags) if isinstance(reduced_flags, list) and reduced_flags else "—",
-                     failure or "—"])
+        video_flags = video.get("flags") if isinstance(video, dict) else None
+        reduced_flags = (run.reduced or {}).get("flags")
+        rows.append([run.run_id, *(format_value(flags) for flags in (result_flags(inputs, run.run_id), file_flags,
+                                                                    video_flags, reduced_flags)),
+                     failure or MISSING])
         kinds.append("failure" if failure else "")
     return Table(["run", "results.csv flags", "run file flags", "video flags", "reduce flags", "failure"],
                  rows, text_columns={0, 1, 2, 3, 4, 5}, row_kinds=kinds)
@@ -126,7 +134,8 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     fig3.add(Figure(lambda: figures.fig3_figure(fig3_table, styles),
                     caption=f"α1 (a) and α2 (b) against the relative post spacing b/Dmax per group "
                     f"(inclination θ, solid fraction Cs), error bars ± one standard uncertainty; dashed lines: "
-                    f"the bands' limits b/Dmax = 1.8 and 3.6 (grey: ≤ 1.8, slits act as a check dam). Source: {source}.",
+                    "the band limits b/Dmax = 1.8 and 3.6, the latter the paper's critical spacing; grey: "
+                    f"b/Dmax ≤ 1.8, where the slits act as a check dam. Source: {source}.",
                     alt="alpha1 and alpha2 against b/Dmax"))
     if inputs.bands is not None:
         fig3.add(_bands_table(inputs.bands))
@@ -136,9 +145,10 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     runup = section.add(Section("Runup against Froude number", "runup-froude"))
     runup.add(Paragraph(
         "Eq. 5 (momentum approach) predicts h1/h0, the depth behind the reflected shock, not the runup "
-        "at the barrier face (README, Reduction): panel (a) compares it with the measured shock_depth_ratio, "
-        "panel (b) the face runup ratio R/h with the point-mass energy model. Model parameters: "
-        f"{params.text()}. Curves end where eq. 5 has no upstream shock (Froude limit)."))
+        "at the barrier face (README, section Reduction): panel (a) compares it with the measured h1/h0 "
+        "(results.csv shock_depth_ratio), panel (b) the face runup ratio R/h with the point-mass energy "
+        f"model. Model parameters: {params.text()}. Curves end where eq. 5 has no upstream shock, at the "
+        "Froude limit."))
     results = inputs.results
     runup.add(Figure(lambda: figures.runup_froude_figure(results, styles, params),
                      caption="Measured ratios (markers: group; colour in (a): open fraction B) with the momentum "
@@ -151,13 +161,21 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     predicted.add(Figure(lambda: figures.predicted_measured_figure(results, styles, params),
                          caption="Filled: eq. 5 vs measured h1/h0; open: energy model vs measured R/h; band: "
                          "±15.6 %, the reference paper's largest deviation of eq. 5 from its DEM runs. "
-                         "DEM: no DEM replicate in this campaign.",
+                         + ("The DEM replicates are compared in the section DEM replicates of the runs."
+                            if _has_dem(inputs) else "No DEM replicate in this campaign."),
                          alt="predicted against measured runup"))
 
     flags = section.add(Section("Flags and warnings per run", "flags"))
     flags.add(_flags_table(inputs))
     flags.add(BulletList([f"{code}: {text}" for code, text in FLAG_NOTES.items()], "note"))
     return section
+
+
+def _has_dem(inputs: CampaignInputs) -> bool:
+    """Whether comparison.csv holds a DEM replicate (the rule of the DEM replicates section)."""
+    table = inputs.comparison
+    return table is not None and bool(np.isfinite(figures.numbers(table, "dem_froude")).any()
+                                      or np.isfinite(figures.numbers(table, "dem_n_particles")).any())
 
 
 def _deviation_text(inputs: CampaignInputs, params: figures.ModelParameters) -> str:
@@ -170,10 +188,10 @@ def _deviation_text(inputs: CampaignInputs, params: figures.ModelParameters) -> 
         return "No run has both a measured h1/h0 and an eq. 5 solution."
     deviation = np.abs(momentum[ok] - shock[ok]) / shock[ok]
     within = int((deviation <= figures.PAPER_DEVIATION).sum())
-    text = (f"Eq. 5 ({params.text()}) against the measured h1/h0 of {int(ok.sum())} runs: largest relative "
-            f"deviation {100 * deviation.max():.1f} %, {within} of {int(ok.sum())} within ±15.6 % "
-            "(the reference paper's bound against its DEM).")
-    return f"{text} {_worst_run_text(inputs.results, ok, deviation)}"
+    text = (f"Eq. 5 against the measured h1/h0 of {int(ok.sum())} runs: largest relative deviation "
+            f"{100 * deviation.max():.1f} %, {within} of {int(ok.sum())} within ±15.6 % (the reference "
+            "paper's bound against its DEM).")
+    return f"{text} {_worst_run_text(inputs.results, ok, deviation)} Model parameters: {params.text()}."
 
 
 def _worst_run_text(results, ok: np.ndarray, deviation: np.ndarray) -> str:

@@ -71,7 +71,7 @@ def test_older_comparison_gives_notes(tmp_path):
     for anchor in ("dem-approach", "dem-prediction"):
         sub = _sub(section, anchor)
         assert not _blocks(sub, Table) and not _blocks(sub, Figure)
-        assert "older `pipeline dem`" in _blocks(sub, Paragraph)[0].text
+        assert "older “pipeline dem”" in _blocks(sub, Paragraph)[0].text
     assert _blocks(section, Table)  # the replicate table above is still shown
 
 
