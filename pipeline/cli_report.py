@@ -48,6 +48,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     report.add_argument("--alpha-u", type=non_negative, default=None, metavar="VALUE",
                         help="alpha_u of eq. 5 for the model curves (default: the fit in comparison.csv, "
                         "else 0.5, stated in the report)")
+    report.add_argument("--paper", choices=("a4", "letter"), default="a4",
+                        help="paper size of the PDF (default a4)")
+    report.add_argument("--force", action="store_true",
+                        help="rebuild even when nothing changed since the last report, and redraw every "
+                        "figure (default: figures whose inputs did not change come from OUT/report/figures)")
     report.set_defaults(handler=cmd_report)
     return report
 
@@ -67,15 +72,20 @@ def cmd_report(args) -> int:
     from pipeline.report import build_report
 
     result, error = isolated(lambda: build_report(
-        out, campaign_dir=args.campaign, alpha_u=args.alpha_u,
+        out, campaign_dir=args.campaign, alpha_u=args.alpha_u, paper=args.paper, force=args.force,
         progress=lambda title: print(f"report: {title}", file=sys.stderr, flush=True)),
         stage="report", run_id="-", out_dir=out)
     if error:
         print(f"pipeline report: report build failed ({error}); the earlier report, if any, is kept",
               file=sys.stderr)
         return EXIT_RUN_FAILED
-    print(f"wrote {result.html_path} ({result.html_bytes / 1e6:.2f} MB) and {result.pdf_path} "
-          f"({result.pdf_pages} pages) in {sum(result.seconds.values()):.1f} s")
+    if result.unchanged:
+        print(f"unchanged: {result.html_path} and {result.pdf_path} were built from these inputs "
+              "(pass --force to rebuild)")
+    else:
+        print(f"wrote {result.html_path} ({result.html_bytes / 1e6:.2f} MB) and {result.pdf_path} "
+              f"({result.pdf_pages} pages) in {sum(result.seconds.values()):.1f} s; figures: "
+              f"{result.figures_drawn} drawn, {result.figures_cached} from the cache")
     for item in result.missing:
         print(f"  missing: {item}")
     if result.failed_runs:

@@ -198,10 +198,10 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     options = {"alpha_u": alpha_u, "paper": paper}
     # the fingerprint is taken of the document as built at a fixed time: only the inputs count
     timeless = build_document(inputs, alpha_u=alpha_u, built_utc=_FINGERPRINT_TIME)
-    _key_campaign_figures(timeless, inputs, options)
+    _key_campaign_figures(timeless, inputs, {"alpha_u": alpha_u})  # the paper does not change a figure
     fingerprint = document_fingerprint(timeless, options)
     document = build_document(inputs, alpha_u=alpha_u)
-    _key_campaign_figures(document, inputs, options)
+    _key_campaign_figures(document, inputs, {"alpha_u": alpha_u})
     result.failed_runs = [r.run_id for r in inputs.runs if failure_of(inputs, r)]
     result.missing = list(inputs.missing)
     result.seconds["load"] = time.perf_counter() - start
