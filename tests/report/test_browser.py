@@ -30,7 +30,7 @@ from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.actions.wheel_input import ScrollOrigin  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
-from selenium.webdriver.support.ui import Select  # noqa: E402
+from selenium.webdriver.support.ui import Select, WebDriverWait  # noqa: E402
 
 #: Console entries of the whole module (each test adds its own; the last test asserts none is SEVERE).
 CONSOLE: list[dict] = []
@@ -160,7 +160,8 @@ def open_view(driver, run: str):
     details = driver.find_element(By.CSS_SELECTOR, f"#{anchor} details.zoom")
     assert details.is_displayed()
     details.find_element(By.TAG_NAME, "summary").click()
-    canvas = details.find_element(By.CSS_SELECTOR, "canvas")
+    # built on the <details>' toggle event, which follows the click as its own task
+    canvas = WebDriverWait(driver, 5).until(lambda _: details.find_elements(By.CSS_SELECTOR, "canvas"))[0]
     driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", canvas)
     return details.get_attribute("data-traces"), canvas
 
