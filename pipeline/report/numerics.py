@@ -69,6 +69,8 @@ def work_precision_figure(table):
     Errors of exactly 0 (the finest run, by definition) cannot be drawn on a log axis; the
     finest run is named in the caption instead. A panel whose column is absent says so.
     """
+    from matplotlib.ticker import LogFormatter
+
     fig = new_figure(3.6)
     axes = fig.subplots(1, len(WORK_PRECISION_ERRORS))
     time = numbers(table, "run_time_s")
@@ -98,6 +100,9 @@ def work_precision_figure(table):
         if drawn:
             ax.set_xscale("log")
             ax.set_yscale("log")
+            # wall time in plain numbers ("2", "40"): labels of the form 2×10⁰ overlap within a decade
+            ax.xaxis.set_major_formatter(LogFormatter())
+            ax.xaxis.set_minor_formatter(LogFormatter(minor_thresholds=(1, 0.4)))
             legend = ax
         else:
             ax.text(0.5, 0.5, f"no {column} > 0", ha="center", va="center", transform=ax.transAxes,
