@@ -173,7 +173,7 @@ def load_inputs(out_dir: Path, campaign_dir: Path | None = None) -> CampaignInpu
     runs_dir = out_dir / "runs"
     paths = sorted(p for p in runs_dir.glob("*.h5") if not p.name.startswith(".")) if runs_dir.is_dir() else []
     if not paths:
-        inputs.missing.append("OUT/runs holds no run files (run `pipeline ingest CAMPAIGN --out OUT`)")
+        inputs.missing.append("OUT/runs holds no run files (run “pipeline ingest CAMPAIGN --out OUT”)")
     inputs.runs = [load_run(p) for p in paths]
     if campaign_dir is None:
         campaign_dir = inputs.campaign_dir = recorded_campaign(inputs.runs)
@@ -189,10 +189,10 @@ def load_inputs(out_dir: Path, campaign_dir: Path | None = None) -> CampaignInpu
         else:
             inputs.missing.append(f"the campaign folder {campaign_dir} does not exist (key frames are skipped)")
     hashes = inputs.table_hashes
-    inputs.results = _read_table(out_dir, RESULTS_CSV, inputs.missing, "run `pipeline reduce OUT`", hashes)
-    inputs.fig3 = _read_table(out_dir, FIG3_CSV, inputs.missing, "written by `pipeline reduce OUT`", hashes)
-    inputs.bands = _read_table(out_dir, BANDS_CSV, inputs.missing, "written by `pipeline reduce OUT`", hashes)
-    inputs.comparison = _read_table(out_dir, COMPARISON_CSV, inputs.missing, "run `pipeline model fit OUT`", hashes)
+    inputs.results = _read_table(out_dir, RESULTS_CSV, inputs.missing, "run “pipeline reduce OUT”", hashes)
+    inputs.fig3 = _read_table(out_dir, FIG3_CSV, inputs.missing, "written by “pipeline reduce OUT”", hashes)
+    inputs.bands = _read_table(out_dir, BANDS_CSV, inputs.missing, "written by “pipeline reduce OUT”", hashes)
+    inputs.comparison = _read_table(out_dir, COMPARISON_CSV, inputs.missing, "run “pipeline model fit OUT”", hashes)
     if (out_dir / WORK_PRECISION_CSV).is_file():
         inputs.work_precision = _read_table(out_dir, WORK_PRECISION_CSV, inputs.missing, "", hashes)
     if inputs.results is not None and "run_id" in inputs.results:

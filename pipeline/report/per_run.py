@@ -14,7 +14,7 @@ from pipeline.report.document import (
     anchor_for,
 )
 from pipeline.report.figure_cache import figure_key, file_stamp
-from pipeline.report.formatting import RESULTS_LAYOUT, TEXT_COLUMNS, format_number, format_value_u
+from pipeline.report.formatting import RESULTS_LAYOUT, TEXT_COLUMNS, format_number, format_value, format_value_u
 from pipeline.report.inputs import CampaignInputs, RunInputs, failure_of
 from pipeline.report.interactive import sensor_traces
 from pipeline.report.keyframes import key_frames, key_frames_figure, video_path
@@ -41,7 +41,8 @@ def _values_table(run: RunInputs) -> Table:
         rows.append([label, format_value_u(values.get(key), values.get(f"{key}_u"), scale)])
     for key in ("velocity_source", "depth_source", "density_source", "p_peak_sensor"):
         if key in values:
-            rows.append([key.replace("_", " "), str(values[key])])
+            rows.append([{"p_peak_sensor": "P_peak sensor"}.get(key, key.replace("_", " ")),
+                         format_value(values[key])])
     return Table(["quantity (unit)", "value ± u"], rows, text_columns={0})
 
 
@@ -73,7 +74,7 @@ def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
     section.add(Paragraph(
         f"{barrier.get('type', '?')} dam, θ = {format_number(flume.get('inclination_deg'))}°, "
         f"Cs = {format_number(material.get('solid_fraction'))}, slit width b = "
-        f"{format_number(1e3 * float(barrier['slit_width_m'])) if barrier.get('slit_width_m') else '—'} mm, "
+        f"{format_number(1e3 * float(barrier['slit_width_m'])) + ' mm' if barrier.get('slit_width_m') else '—'}, "
         f"date {manifest.get('date', '—')}."))
     if manifest.get("notes"):
         section.add(Paragraph(f"Notes: {manifest['notes']}", "note"))
@@ -83,7 +84,7 @@ def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
     if run.reduced is not None:
         section.add(_values_table(run))
     else:
-        section.add(Paragraph("Not reduced: raw records only (run `pipeline reduce OUT`).", "missing"))
+        section.add(Paragraph("Not reduced: raw records only (run “pipeline reduce OUT”).", "missing"))
     if run.has_dem:
         section.add(Paragraph("A DEM replicate (/dem) exists in the run file; this report version does not "
                               "plot it yet.", "note"))

@@ -156,7 +156,8 @@ def _plot_profile(ax, run: RunInputs, filtered: dict[str, np.ndarray]) -> None:
         if height:
             ax.axhline(1e3 * float(height), color="k", lw=1, label="barrier crest")
         ax.set_xlim(left=min(0.0, min(values)))
-        ax.set_ylim(bottom=0)
+        # room above the crest for the legend (upper right), so it covers no line
+        ax.set_ylim(0, 1.45e3 * float(height) if height else None)
         ax.legend(loc="upper right")
     ax.set_xlabel("pressure at F'_peak p (kPa)")
     ax.set_ylabel("height on the face z (mm)")
@@ -260,6 +261,11 @@ def video_figure(run: RunInputs):
     shock_t = number(m, "shock_arrival_s")
     if np.isfinite(shock_t):
         ax_depth.axvline(shock_t, color="#CC79A7", lw=0.9, label="shock arrival")
+    levels = [1e3 * v for v in (number(m, "depth_m"), number(m, "shock_depth_m")) if np.isfinite(v)]
+    depth = 1e3 * tracks.get("depth_station_m", np.full_like(t, np.nan))
+    top = max(levels + ([float(np.nanmax(depth))] if np.isfinite(depth).any() else []), default=np.nan)
+    if np.isfinite(top) and top > 0:
+        ax_depth.set_ylim(0, 1.6 * top)  # the legend (upper left) above the data and the h, h1 lines
     ax_depth.set_xlabel("time after trigger t (s)")
     ax_depth.set_ylabel("flow depth at the station h (mm)")
     ax_depth.set_title("(b) depth at the station")
