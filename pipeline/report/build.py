@@ -13,6 +13,7 @@ one is complete. Nothing is written anywhere else; the campaign folder is only r
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import time
@@ -26,9 +27,17 @@ from pipeline.atomic import replacing, write_text
 from pipeline.report.dem_replicates import replicate_section
 from pipeline.report.dem_slits import slits_section
 from pipeline.report.dem_studies import sweep_section
-from pipeline.report.document import BulletList, Document, Paragraph, Preformatted, Section, Table
+from pipeline.report.document import (
+    BulletList,
+    Document,
+    Figure,
+    Paragraph,
+    Preformatted,
+    Section,
+    Table,
+)
 from pipeline.report.drawing import draw_figures
-from pipeline.report.figure_cache import CACHE_DIR, FigureCache, figure_key, file_stamp
+from pipeline.report.figure_cache import CACHE_DIR, FigureCache, code_stamp, figure_key, file_stamp
 from pipeline.report.figures import model_parameters
 from pipeline.report.html import render_html
 from pipeline.report.inputs import CampaignInputs, failure_of, load_inputs
@@ -110,20 +119,32 @@ def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
     )
 
 
-def _campaign_stamp(inputs: CampaignInputs) -> list:
-    """Stamps of what the campaign-wide figures are drawn from: OUT's tables and every run file."""
-    tables = sorted(p for p in inputs.out_dir.iterdir()  # the tables the report reads (not the lock, logs)
-                    if p.suffix in (".csv", ".json") and not p.name.startswith(".") and p.is_file())
-    return [file_stamp(p) for p in tables] + [file_stamp(r.path) for r in inputs.runs]
+def _table_stamps(inputs: CampaignInputs) -> list:
+    """Stamps of the tables the report reads in OUT (not the lock, the state or the logs)."""
+    return [file_stamp(p) for p in sorted(inputs.out_dir.iterdir())
+            if p.suffix in (".csv", ".json") and not p.name.startswith(".") and p.is_file()]
+
+
+#: Sections whose figures read the run files themselves (the others read OUT's tables).
+_RUN_FILE_SECTIONS = ("dem-replicates",)
 
 
 def _key_campaign_figures(document: Document, inputs: CampaignInputs, options: dict) -> None:
-    """Keys for the figures that have none (campaign-wide ones): redrawn when any input changes."""
-    stamp = None
-    for figure in document.figures():
-        if not figure.key:
-            stamp = stamp if stamp is not None else _campaign_stamp(inputs)
-            figure.key = figure_key("campaign", figure.caption, figure.alt, options, stamp)
+    """Keys for the figures that have none (the campaign-wide ones), by what each reads: OUT's
+    tables, and the run files too for the DEM replicates (and for every figure when there is
+    no results.csv, since then the groups' colours come from the run files)."""
+    tables = _table_stamps(inputs)
+    runs = [file_stamp(r.path) for r in inputs.runs]
+
+    def walk(blocks: list, with_runs: bool) -> None:
+        for block in blocks:
+            if isinstance(block, Section):
+                walk(block.blocks, with_runs or block.anchor in _RUN_FILE_SECTIONS)
+            elif isinstance(block, Figure) and not block.key:
+                stamp = tables + (runs if with_runs else [])
+                block.key = figure_key("campaign", block.caption, block.alt, options, stamp)
+
+    walk(document.sections, inputs.results is None)
 
 
 def document_fingerprint(document: Document, options: dict) -> str:
@@ -151,6 +172,21 @@ def document_fingerprint(document: Document, options: dict) -> str:
     add(document.title + document.subtitle + document.footer)
     walk(document.sections)
     return digest.hexdigest()
+
+
+def input_stamp(out_dir: Path, campaign_dir: Path | None, options: dict) -> str:
+    """Hash of the stamps (path, size, time) of every file the report reads, the drawing code and
+    the options: equal stamps, equal report, so an unchanged report is known without reading a
+    run file. The campaign folder counts by its run folders' files (manifests, videos)."""
+    parts: list = [code_stamp(), options, str(campaign_dir)]
+    runs = out_dir / "runs"
+    parts += [file_stamp(p) for p in sorted(runs.glob("*.h5")) if not p.name.startswith(".")] if runs.is_dir() else []
+    parts += [file_stamp(p) for p in sorted(out_dir.glob("*")) if p.suffix in (".csv", ".json")]
+    if campaign_dir is not None and Path(campaign_dir).is_dir():
+        for folder in sorted(p for p in Path(campaign_dir).iterdir() if p.is_dir()):
+            with contextlib.suppress(OSError):
+                parts += [file_stamp(p) for p in sorted(folder.iterdir())]
+    return hashlib.sha256(json.dumps(parts, default=str).encode()).hexdigest()
 
 
 def _read_stamp(path: Path) -> dict:
@@ -195,8 +231,15 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     report_dir.mkdir(parents=True, exist_ok=True)
     result = ReportResult(report_dir / HTML_NAME, report_dir / PDF_NAME)
     start = time.perf_counter()
-    inputs = load_inputs(out_dir, campaign_dir)
     options = {"alpha_u": alpha_u, "paper": paper}
+    stamp_path = report_dir / STAMP_NAME
+    stamp = _read_stamp(stamp_path)
+    outputs_exist = result.html_path.is_file() and result.pdf_path.is_file()
+    recorded = Path(stamp["campaign_dir"]) if campaign_dir is None and stamp.get("campaign_dir") else campaign_dir
+    inputs_stamp = input_stamp(out_dir, recorded, options)
+    if not force and outputs_exist and stamp.get("inputs") == inputs_stamp:  # no file changed: done
+        return _unchanged(result, stamp, progress)
+    inputs = load_inputs(out_dir, campaign_dir)
     # the fingerprint is taken of the document as built at a fixed time: only the inputs count
     timeless = build_document(inputs, alpha_u=alpha_u, built_utc=_FINGERPRINT_TIME)
     _key_campaign_figures(timeless, inputs, {"alpha_u": alpha_u})  # the paper does not change a figure
@@ -206,17 +249,13 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     result.failed_runs = [r.run_id for r in inputs.runs if failure_of(inputs, r)]
     result.missing = list(inputs.missing)
     result.seconds["load"] = time.perf_counter() - start
-    stamp_path = report_dir / STAMP_NAME
-    stamp = _read_stamp(stamp_path)
-    if (not force and stamp.get("fingerprint") == fingerprint and result.html_path.is_file()
-            and result.pdf_path.is_file()):
-        result.unchanged = True
-        result.pdf_pages = int(stamp.get("pdf_pages", 0))
-        result.html_bytes = result.html_path.stat().st_size
-        result.figures_cached = len(document.figures())
-        if progress:
-            progress("unchanged: the report was built from these inputs")
-        return result
+    new_stamp = {"fingerprint": fingerprint, "inputs": input_stamp(out_dir, inputs.campaign_dir, options),
+                 "campaign_dir": str(inputs.campaign_dir) if inputs.campaign_dir else None,
+                 "failed_runs": result.failed_runs, "missing": result.missing,
+                 "figures": len(document.figures())}
+    if not force and outputs_exist and stamp.get("fingerprint") == fingerprint:  # files touched, same report
+        write_text(stamp_path, json.dumps({**new_stamp, "pdf_pages": stamp.get("pdf_pages", 0)}))
+        return _unchanged(result, stamp, progress)
 
     start = time.perf_counter()
     cache = FigureCache(report_dir / CACHE_DIR)
@@ -236,6 +275,19 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
         tmp_html.write_bytes(text)
         result.html_bytes = len(text)
         result.seconds["html"] = time.perf_counter() - start
-    write_text(stamp_path, json.dumps({"fingerprint": fingerprint, "pdf_pages": result.pdf_pages}))
+    write_text(stamp_path, json.dumps({**new_stamp, "pdf_pages": result.pdf_pages}))
     cache.prune({f.key for f in figures})
+    return result
+
+
+def _unchanged(result: ReportResult, stamp: dict, progress: Callable[[str], None] | None) -> ReportResult:
+    """The result of a build that found the existing report current (what it showed, from its stamp)."""
+    result.unchanged = True
+    result.pdf_pages = int(stamp.get("pdf_pages", 0))
+    result.html_bytes = result.html_path.stat().st_size
+    result.failed_runs = list(stamp.get("failed_runs") or [])
+    result.missing = list(stamp.get("missing") or [])
+    result.figures_cached = int(stamp.get("figures", 0))
+    if progress:
+        progress("unchanged: the report was built from these inputs")
     return result

@@ -23,7 +23,7 @@ from pipeline.report.style import plot_style
 #: 7 in) prints at about 160 pixels per inch.
 PNG_DPI = 110
 #: Fewer figures than this to draw are drawn in this process (a pool costs more than it saves).
-MIN_PARALLEL = 4
+MIN_PARALLEL = 2
 
 _PENDING: list[Figure] = []  # what a forked worker draws, by index (inherited, not pickled)
 
@@ -38,12 +38,13 @@ class DrawCounts:
 
 
 def compact_png(data: bytes) -> bytes:
-    """The PNG as an 8-bit palette image (plots have few colours: 3-4 times smaller)."""
+    """The PNG as an 8-bit palette image (plots have few colours: 3-4 times smaller). PNG's
+    ``optimize`` would save a further sixth of the bytes at two and a half times the time."""
     from PIL import Image
 
     image = Image.open(io.BytesIO(data)).convert("RGB")
     buffer = io.BytesIO()
-    image.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(buffer, format="PNG", optimize=True)
+    image.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(buffer, format="PNG")
     return buffer.getvalue() if buffer.tell() < len(data) else data
 
 
@@ -55,7 +56,8 @@ def draw_one(figure: Figure) -> tuple[bytes | None, dict | None, str]:
         except FigureUnavailable as exc:
             return None, None, str(exc)
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=PNG_DPI)
+        # the least compression: the PNG is re-encoded by compact_png at once
+        fig.savefig(buffer, format="png", dpi=PNG_DPI, pil_kwargs={"compress_level": 1})
     traces = figure.traces() if figure.traces is not None else None
     return compact_png(buffer.getvalue()), traces, ""
 

@@ -81,6 +81,7 @@ class FigureCache:
         except (OSError, ValueError):
             return False
         figure.png, figure.trace_data = png, traces
+        figure.png_file = self._path(figure.key, ".png")
         return True
 
     def store(self, figure: Figure) -> None:
@@ -95,7 +96,7 @@ class FigureCache:
             if figure.trace_data is not None:
                 write_bytes(self._path(figure.key, ".json"),
                             json.dumps(figure.trace_data, separators=(",", ":")).encode("utf-8"))
-            write_bytes(self._path(figure.key, ".png"), figure.png)  # last: it marks the entry whole
+            figure.png_file = write_bytes(self._path(figure.key, ".png"), figure.png)  # last: marks it whole
         except OSError:
             pass
 

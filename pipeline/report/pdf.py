@@ -142,12 +142,14 @@ class _Builder:
         caption = P(_text(block.caption), self.styles["caption"]) if block.caption else None
         room = self.height - (caption.wrap(self.width, self.height)[1] if caption else 0) - 60  # a heading above
         scale = min(self.width / w_px, room / h_px)
-        image = Image(io.BytesIO(block.png), width=w_px * scale, height=h_px * scale)
+        # by its cache file when it has one: ReportLab then names the image by the path, not by
+        # a hash of its pixels (a tenth of the layout time of a many-run report)
+        source = str(block.png_file) if block.png_file is not None else io.BytesIO(block.png)
+        image = Image(source, width=w_px * scale, height=h_px * scale)
         image.hAlign = "CENTER"
         self.story.append(KeepTogether([image, caption] if caption else [image]))
 
     def table(self, block: Table) -> None:
-        from reportlab.platypus import NextPageTemplate, PageBreak
 
         if block.wide:
             self.turn(landscape=True)

@@ -14,7 +14,13 @@ from pipeline.report.document import (
     anchor_for,
 )
 from pipeline.report.figure_cache import figure_key, file_stamp
-from pipeline.report.formatting import RESULTS_LAYOUT, TEXT_COLUMNS, format_number, format_value, format_value_u
+from pipeline.report.formatting import (
+    RESULTS_LAYOUT,
+    TEXT_COLUMNS,
+    format_number,
+    format_value,
+    format_value_u,
+)
 from pipeline.report.inputs import CampaignInputs, RunInputs, failure_of
 from pipeline.report.interactive import sensor_traces
 from pipeline.report.keyframes import key_frames, key_frames_figure, video_path

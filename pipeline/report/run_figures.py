@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.report.style import WIDTH_IN
 from pipeline.report.inputs import RunInputs
-from pipeline.report.style import SENSOR_COLOURS
+from pipeline.report.style import SENSOR_COLOURS, WIDTH_IN
 
 #: Largest number of points of one plotted line (a min/max envelope above it).
 MAX_POINTS = 2000

@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the repo
 
 from report.support import make_example, write_results, write_synthetic_runs  # noqa: E402
 
+from pipeline.cli_common import quiet_third_parties  # noqa: E402
 from pipeline.report import build_report  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -53,7 +54,8 @@ def _line(label: str, seconds: float, result) -> str:
     pdf = result.pdf_path.stat().st_size / 1e6
     return (f"  {label:22s} {seconds:7.2f} s   figures drawn {result.figures_drawn:4d}, cached "
             f"{result.figures_cached:4d}; HTML {result.html_bytes / 1e6:5.2f} MB, PDF {pdf:5.2f} MB, "
-            f"{result.pdf_pages} pages{' (unchanged)' if result.unchanged else ''}")
+            f"{result.pdf_pages} pages{' (unchanged)' if result.unchanged else ''}\n"
+            f"  {'':22s} steps: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.seconds.items()))
 
 
 def _baseline(rev: str, worktree: Path, out: Path, campaign: Path | None) -> str:
@@ -130,6 +132,7 @@ def main() -> None:
     parser.add_argument("--baseline", default=None, metavar="REV", help="also time the cold builds of REV")
     parser.add_argument("--skip-pipeline-run", action="store_true", help="do not time `pipeline run`")
     args = parser.parse_args()
+    quiet_third_parties()  # OpenCV's per-video notes, as the CLI keeps them off the terminal
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         worktree = None
