@@ -112,9 +112,6 @@ class Figure:
         (:mod:`pipeline.report.interactive`); None when the figure has none.
     trace_data : dict or None
         What ``traces`` returned, filled in with :attr:`png`.
-    png_file : Path or None
-        Where :attr:`png` is stored (the figure cache), when it is: the PDF names the image by
-        its file, which spares hashing its pixels.
     """
 
     draw: Callable[[], Any]
@@ -125,7 +122,6 @@ class Figure:
     key: str = ""
     traces: Callable[[], Any] | None = None
     trace_data: dict | None = None
-    png_file: Any = None
 
 
 Block = Paragraph | BulletList | Table | Preformatted | Figure

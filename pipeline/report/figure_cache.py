@@ -81,7 +81,6 @@ class FigureCache:
         except (OSError, ValueError):
             return False
         figure.png, figure.trace_data = png, traces
-        figure.png_file = self._path(figure.key, ".png")
         return True
 
     def store(self, figure: Figure) -> None:
@@ -96,7 +95,7 @@ class FigureCache:
             if figure.trace_data is not None:
                 write_bytes(self._path(figure.key, ".json"),
                             json.dumps(figure.trace_data, separators=(",", ":")).encode("utf-8"))
-            figure.png_file = write_bytes(self._path(figure.key, ".png"), figure.png)  # last: marks it whole
+            write_bytes(self._path(figure.key, ".png"), figure.png)  # last: it marks the entry whole
         except OSError:
             pass
 

@@ -27,6 +27,7 @@ from pipeline.report.document import (
     Section,
     Table,
 )
+from pipeline.report.pdf_images import png_figure
 
 #: Paper sizes by name, (width, height) in points.
 PAPERS = {"a4": (595.2756, 841.8898), "letter": (612.0, 792.0)}
@@ -131,26 +132,20 @@ class _Builder:
 
     def figure(self, block: Figure) -> None:
         from reportlab.lib.utils import ImageReader
-        from reportlab.platypus import Image, KeepTogether
+        from reportlab.platypus import KeepTogether
         from reportlab.platypus import Paragraph as P
 
         if block.png is None:
             self.paragraph(f"Figure not shown: {block.error or 'the figure was not drawn'}", "missing")
             return
-        reader = ImageReader(io.BytesIO(block.png))
-        w_px, h_px = reader.getSize()
+        w_px, h_px = ImageReader(io.BytesIO(block.png)).getSize()
         caption = P(_text(block.caption), self.styles["caption"]) if block.caption else None
         room = self.height - (caption.wrap(self.width, self.height)[1] if caption else 0) - 60  # a heading above
         scale = min(self.width / w_px, room / h_px)
-        # by its cache file when it has one: ReportLab then names the image by the path, not by
-        # a hash of its pixels (a tenth of the layout time of a many-run report)
-        source = str(block.png_file) if block.png_file is not None else io.BytesIO(block.png)
-        image = Image(source, width=w_px * scale, height=h_px * scale)
-        image.hAlign = "CENTER"
+        image = png_figure(block.png, w_px * scale, h_px * scale, name=f"fig-{block.key or id(block)}")
         self.story.append(KeepTogether([image, caption] if caption else [image]))
 
     def table(self, block: Table) -> None:
-
         if block.wide:
             self.turn(landscape=True)
         width = self.landscape_width if block.wide else self.width
