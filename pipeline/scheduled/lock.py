@@ -16,6 +16,10 @@ pid is then checked, and is not alive when the holder was on this host): it repo
 *stale lock* (:attr:`RunLock.stale`, a log line) and takes over. A process that cannot take
 the lock reads the content to say who holds it (:class:`LockHeld`).
 
+A forked child (the report draws its figures in forked processes) would share the locked file
+and so keep the lock after its parent is killed; the child closes its copy at once
+(:func:`os.register_at_fork`), which leaves the parent's lock as it is.
+
 Do not delete the lock file by hand: an empty file means "free"; deleting it while a run
 holds it would let a second run lock a new file beside the first.
 
@@ -38,6 +42,20 @@ from pathlib import Path
 
 #: The lock file, inside OUT.
 LOCK_NAME = "pipeline-run.lock"
+_HELD_FDS: set[int] = set()  # descriptors of locks this process holds
+
+
+def _close_in_child() -> None:
+    """In a forked child: drop the inherited lock descriptors (a close does not unlock the parent's)."""
+    for fd in list(_HELD_FDS):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _HELD_FDS.clear()
+
+
+os.register_at_fork(after_in_child=_close_in_child)
 #: Seconds between attempts while waiting for a held lock.
 POLL_S = 0.2
 
@@ -182,6 +200,7 @@ class RunLock:
             os.close(fd)
             raise
         self._fd = fd
+        _HELD_FDS.add(fd)
         previous = _parse(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
         self.stale = previous if previous is not None and previous.pid != os.getpid() else None
         self._write(json.dumps(asdict(self.holder), sort_keys=True) + "\n")
@@ -199,6 +218,7 @@ class RunLock:
             self._write("")
         finally:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
+            _HELD_FDS.discard(self._fd)
             os.close(self._fd)
             self._fd = None
 

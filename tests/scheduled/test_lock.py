@@ -92,3 +92,26 @@ def test_unreadable_lock_content_is_not_a_holder(tmp_path):
     (tmp_path / LOCK_NAME).write_text('{"pid": 12')  # half a line
     with RunLock(tmp_path).acquire() as lock:
         assert lock.stale is None
+
+
+def test_a_forked_child_of_a_killed_holder_does_not_keep_the_lock(tmp_path):
+    """The report draws figures in forked processes: when the holder is killed, a child still
+    running must not hold OUT (it shares the locked file, and flock is per shared file)."""
+    import signal
+
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import os, time; from pipeline.scheduled.lock import RunLock; "
+        f"lock = RunLock({str(tmp_path)!r}, 'killed').acquire(); "
+        "child = os.fork()\n"
+        "if child == 0:\n    time.sleep(30); os._exit(0)\n"
+        "print(child, flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    child = int(holder.stdout.readline())
+    try:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(timeout=30)
+        os.kill(child, 0)  # the child is alive...
+        lock = RunLock(tmp_path, "next").acquire()  # ...and the lock is free
+        assert lock.stale is not None and lock.stale.invocation == "killed"
+        lock.release()
+    finally:
+        os.kill(child, signal.SIGKILL)
