@@ -2,7 +2,11 @@
 the DEM replicate (when one exists)."""
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
+
+import numpy as np
 
 from pipeline.report.document import (
     BulletList,
@@ -52,6 +56,38 @@ def _values_table(run: RunInputs) -> Table:
     return Table(["quantity (unit)", "value ± u"], rows, text_columns={0})
 
 
+#: ``/reduced`` attributes that record when and from what it was made, not what it holds.
+_BOOKKEEPING = ("reduced_utc", "reduce_fingerprint", "package_version")
+
+
+def drawn_from(run: RunInputs) -> str:
+    """Hash of everything a run's figures draw: its channels, tracks, video analysis, flags,
+    ``/reduced`` and manifest. The free-text notes are left out (no figure shows them), and so are
+    when and from which inputs the file and ``/reduced`` were written: a run whose notes changed,
+    or whose file was rewritten with the same data, keeps its figures (the drawing code's version
+    is in every key)."""
+    digest = hashlib.sha256()
+    data = run.run
+    for name in sorted(data.channels):
+        channel = data.channels[name]
+        digest.update(json.dumps([name, channel.kind, channel.unit, channel.dt_s, channel.t0_s, channel.meta],
+                                 sort_keys=True, default=str).encode())
+        for array in (channel.values, channel.time_s):
+            if array is not None:
+                digest.update(np.ascontiguousarray(array).tobytes())
+    for name in sorted(data.tracks):
+        digest.update(name.encode())
+        digest.update(np.ascontiguousarray(data.tracks[name]).tobytes())
+    for name in sorted(run.series):
+        digest.update(name.encode())
+        digest.update(np.ascontiguousarray(run.series[name]).tobytes())
+    manifest = {k: v for k, v in data.manifest.items() if k != "notes"}
+    reduced = {k: v for k, v in (run.reduced or {}).items() if k not in _BOOKKEEPING}
+    digest.update(json.dumps([manifest, data.attrs.get("video"), data.flags, reduced],
+                             sort_keys=True, default=str).encode())
+    return digest.hexdigest()
+
+
 def _unavailable(reason: str):
     def draw():
         raise FigureUnavailable(reason)
@@ -97,7 +133,7 @@ def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
     else:
         section.add(Paragraph("DEM vs experiment: no DEM replicate for this run.", "missing"))
     cutoff = format_number((run.reduced or {}).get("lowpass_hz"))
-    stamp = file_stamp(run.path)  # a run's figures show its run file only (key frames: and its video)
+    stamp = drawn_from(run)  # a run's figures show its run file's data only (key frames: and its video)
     caption = (f"Run {run.run_id}: barrier sensors raw (thin) and filtered (thick; the reduction's zero-phase "
                f"low-pass, cutoff {cutoff} Hz) with the arrival (dashed) and P_peak (▼); F'(t) with F'_peak; the "
                "pressure profile at F'_peak; basal sensors; trigger.")

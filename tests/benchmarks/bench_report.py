@@ -112,17 +112,25 @@ def _pipeline_run(tmp: Path) -> None:
     campaign, out = tmp / "run" / "campaign", tmp / "run" / "out"
     write_example_campaign(campaign)
     cmd = [sys.executable, "-m", "pipeline.cli", "run", str(campaign), "--out", str(out)]
-    start = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    cold = time.perf_counter() - start
+
+    def timed() -> tuple[float, int]:
+        start = time.perf_counter()
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        return time.perf_counter() - start, done.returncode
+
+    cold, code = timed()
     toml = campaign / campaign_run_ids()[0] / "run.toml"
-    toml.write_text(re.sub(r"^notes = .*$", 'notes = "changed"', toml.read_text(), count=1, flags=re.M))
-    start = time.perf_counter()
-    again = subprocess.run(cmd, capture_output=True, text=True)
-    warm = time.perf_counter() - start
-    print("pipeline run on the example (fresh processes):")
-    print(f"  cold {cold:.1f} s (exit {done.returncode}); after one run's manifest changed {warm:.1f} s "
-          f"(exit {again.returncode}): {warm / cold:.2f} of cold")
+    print("pipeline run on the example (fresh processes, imports included):")
+    print(f"  cold {cold:.1f} s (exit {code})")
+    edits = (("its notes changed", lambda text: re.sub(r"^notes = .*$", 'notes = "changed"', text, count=1,
+                                                        flags=re.M)),
+             ("a sensor's gain changed", lambda text: re.sub(r"^gain = ([0-9.]+)$",
+                                                             lambda m: f"gain = {float(m.group(1)) * 1.01:.6f}",
+                                                             text, count=1, flags=re.M)))
+    for label, edit in edits:
+        toml.write_text(edit(toml.read_text()))
+        warm, code = timed()
+        print(f"  one run's manifest changed, {label}: {warm:.1f} s (exit {code}), {warm / cold:.2f} of cold")
 
 
 def main() -> None:

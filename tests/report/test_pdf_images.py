@@ -76,7 +76,7 @@ def test_pngs_a_pdf_cannot_carry_as_they_are_use_the_general_path(tmp_path):
     pixels = _plot_like(3)
     rgba = _png(pixels, "RGBA")  # transparency: a soft mask would be needed
     gray16 = io.BytesIO()
-    Image.fromarray((pixels[..., 0].astype(np.uint16) * 257)).save(gray16, format="PNG")
+    Image.fromarray(pixels[..., 0].astype(np.uint16) * 257).save(gray16, format="PNG")
     for png in (rgba, gray16.getvalue(), b"\x89PNG\r\n\x1a\n" + b"cut"):
         assert png_layout(png) is None
     path = _pdf_with(rgba, tmp_path)

@@ -116,3 +116,21 @@ def test_letter_paper(built):
     result = build_report(out, paper="letter")
     assert _sizes(result.pdf_path) == {LETTER} and not result.unchanged  # the paper is part of what was built
     assert result.figures_drawn == 0  # the figures are the same on any paper
+
+
+def test_a_run_whose_notes_changed_keeps_its_figures_and_one_whose_data_changed_does_not(campaign):
+    from pipeline.store import read_run, write_run
+
+    out, ids = campaign
+    build_report(out)
+    path = out / "runs" / f"{ids[0]}.h5"
+    run = read_run(path)
+    run.manifest["notes"] = "re-read: the gate stuck for a moment"
+    write_run(run, out)  # same data, new notes, new file
+    notes = build_report(out)
+    assert not notes.unchanged and notes.figures_drawn == 0
+    assert any("the gate stuck" in page.extract_text() for page in pypdf.PdfReader(notes.pdf_path).pages)
+    run.channels["P1"].values = run.channels["P1"].values * 1.1  # a recalibrated sensor
+    write_run(run, out)
+    data = build_report(out)
+    assert data.figures_drawn == 1 and data.figures_cached == notes.figures_cached - 1
