@@ -31,7 +31,8 @@ from typing import Any, TypeVar
 
 from pipeline.errors import InputError, internal_error, isolated
 from pipeline.ingest.campaign import campaign_runs
-from pipeline.ingest.registry import LogHeader, LogSpec, read_log_header
+from pipeline.ingest.log_spec import LogHeader, LogSpec
+from pipeline.ingest.registry import read_log_header
 from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifest
 
 #: sensors on the barrier face, whose heights make the pressure profile (as reduce takes them)

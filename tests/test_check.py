@@ -16,7 +16,8 @@ from pipeline import check as check_module
 from pipeline.check import check_campaign
 from pipeline.cli import main
 from pipeline.errors import InputError
-from pipeline.ingest.registry import LogSpec, read_log, read_log_header
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log, read_log_header
 from pipeline.manifest import load_run_manifest
 from pipeline.synthetic.campaign import write_example_campaign
 

@@ -22,7 +22,8 @@ from pipeline import __version__
 from pipeline.calibrations import fingerprint_view
 from pipeline.errors import InputError, UsageError, isolated, os_error_text
 from pipeline.ingest.calibrate import calibrate_logs
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifest
 from pipeline.run import RawLog, Run, Source
 from pipeline.store import (

@@ -1,7 +1,7 @@
 """Delimited text logs (CSV, TSV, ...): raw columns and a header, no physics.
 
 Format rules implemented (options come from the run manifest's ``[[logs]]`` entry, README
-input contract, as a :class:`~pipeline.ingest.registry.LogSpec`):
+input contract, as a :class:`~pipeline.ingest.log_spec.LogSpec`):
 
 - ``skip_rows`` physical lines come first and are kept in the header; the next line holds the
   column names, and with ``units_row = true`` the line after it holds one unit per column.
@@ -86,7 +86,7 @@ from pandas.errors import EmptyDataError, ParserError
 
 from pipeline import __version__
 from pipeline.errors import InputError
-from pipeline.ingest.registry import (
+from pipeline.ingest.log_spec import (
     MAX_TIME_S,
     ChannelHeader,
     LogHeader,

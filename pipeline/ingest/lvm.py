@@ -15,7 +15,7 @@ and the files written by LabVIEW (see the lvm_read test files):
   an error); ``Channels`` and ``Samples`` are counts of at most 18 ASCII digits (not digits
   that Python's ``str.isdigit`` also accepts, such as ``²``); ``X0`` and ``Delta_X`` are plain
   decimal numbers (``inf``, ``nan``, ``1_000`` or other scripts' digits are not), and the time
-  axis they give must pass :func:`pipeline.ingest.registry.check_time_base`.
+  axis they give must pass :func:`pipeline.ingest.log_spec.check_time_base`.
 - Then come *segments*, each a *segment header* (tags such as ``Channels``, ``Samples``,
   ``Date``, ``Time``, ``Y_Unit_Label``, ``X0``, ``Delta_X``, ending with
   ``***End_of_Header***``), a column-name line starting with ``X_Value`` and the data rows.
@@ -101,7 +101,7 @@ from pipeline.ingest.delimited import (
     time_base,
     trim_blank_tail,
 )
-from pipeline.ingest.registry import ChannelHeader, LogHeader, LogSpec, check_time_base
+from pipeline.ingest.log_spec import ChannelHeader, LogHeader, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".lvm",)

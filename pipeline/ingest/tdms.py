@@ -22,7 +22,7 @@ npTDMS documentation, https://nptdms.readthedocs.io):
   (npTDMS writes a property of whatever type it is given): ``wf_increment`` and
   ``wf_start_offset`` must be numbers (not booleans, strings or timestamps), ``wf_start_time``
   a timestamp after the LabVIEW epoch and before :data:`_LATEST_START`; the resulting time
-  axis must pass :func:`pipeline.ingest.registry.check_time_base` (finite, an interval of at
+  axis must pass :func:`pipeline.ingest.log_spec.check_time_base` (finite, an interval of at
   least 1 ns, times within 1e7 s). Anything else is an error naming the channel and property.
 - Segments: each starts with a 28-byte lead-in: tag ``TDSm``, ToC mask (little-endian int32),
   version (int32), next-segment offset and raw-data offset (uint64 each, both counted from the
@@ -55,7 +55,7 @@ import nptdms.log
 import numpy as np
 
 from pipeline.errors import InputError
-from pipeline.ingest.registry import ChannelHeader, LogHeader, LogSpec, check_time_base
+from pipeline.ingest.log_spec import ChannelHeader, LogHeader, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".tdms",)

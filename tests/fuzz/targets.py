@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.ingest import delimited, lvm, tdms
-from pipeline.ingest.registry import MAX_TIME_S, MIN_SAMPLE_INTERVAL_S, LogSpec
+from pipeline.ingest.log_spec import MAX_TIME_S, MIN_SAMPLE_INTERVAL_S, LogSpec
 from pipeline.run import RawLog
 
 TargetFn = Callable[[bytes, Path, dict], Any]

@@ -11,7 +11,8 @@ import pytest
 
 from pipeline.errors import InputError
 from pipeline.ingest import delimited
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 
 GAUGES = {  # gauge: (first, last, max, t at max, first t with h > 0, sum), README section 3
     "G1": (0, 0.052, 0.125, 2.11, 1.09, 238.911),

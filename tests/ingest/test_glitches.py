@@ -14,7 +14,8 @@ from pipeline.ingest.calibrate import (
     gap_runs,
     robust_level,
 )
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 from pipeline.run import RawChannel, RawLog
 from pipeline.synthetic.writers import waveform_properties, write_delimited, write_lvm, write_tdms
 

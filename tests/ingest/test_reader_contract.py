@@ -14,7 +14,8 @@ import pandas as pd
 import pytest
 
 from pipeline.ingest import registry
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 from pipeline.run import RawLog
 
 RATE_HZ = 2400.0

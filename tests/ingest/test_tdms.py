@@ -14,7 +14,8 @@ import pytest
 
 from pipeline.errors import InputError
 from pipeline.ingest import tdms
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 
 DIGITAL_GROUP = "07/09/2012 06:58:23 PM - Digital Input - "
 DIGITAL_CHANNEL = "Dev1_port3_line7 - line 0"

@@ -10,7 +10,8 @@ import pytest
 
 from pipeline.errors import InputError, ManifestError
 from pipeline.ingest.calibrate import calibrate_logs
-from pipeline.ingest.registry import LogSpec, read_log
+from pipeline.ingest.log_spec import LogSpec
+from pipeline.ingest.registry import read_log
 from pipeline.manifest import load_run_manifest
 from pipeline.synthetic.writers import waveform_properties, write_lvm, write_tdms
 
