@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.ingest.calibrate import find_trigger_step
+from pipeline.trigger import find_trigger_step
 
 #: a two-edge clock rate outside 1 +- this is not believed (wrong edges matched)
 MAX_RATE_ERROR = 0.01

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.ingest.calibrate import calibrate_logs, find_trigger_step, sensor_gain
+from pipeline.ingest.calibrate import calibrate_logs, sensor_gain
 from pipeline.run import RawChannel, RawLog
+from pipeline.trigger import find_trigger_step
 
 
 def _step(t, t_step, low=0.0, high=5.0):

@@ -208,7 +208,7 @@ def test_unknown_zone_in_campaign_toml_is_refused(tmp_path):
 
 
 def test_empty_and_nan_cells_in_an_lvm_trigger_column_do_not_hide_the_step(tmp_path):
-    from pipeline.ingest.calibrate import find_trigger_step
+    from pipeline.trigger import find_trigger_step
 
     t = np.arange(1000) / 1000.0
     trig = 5.0 * np.clip((t - 0.4) * 1000.0 / 4 + 0.5, 0.0, 1.0)  # 50 % at 0.400 s exactly

@@ -382,7 +382,7 @@ def test_noise_free_raw_files_give_back_the_truth_within_1_percent(quiet, run_id
 
 @pytest.mark.parametrize("run_id", FIRST_GROUP[:3])
 def test_trigger_is_a_pulse_rising_at_zero_and_falling_at_its_truth(quiet, run_id):
-    from pipeline.ingest.calibrate import find_trigger_step
+    from pipeline.trigger import find_trigger_step
 
     root, truth = quiet
     fall_s = truth["runs"][run_id]["trigger"]["fall_s"]
