@@ -81,7 +81,7 @@ def test_python_warnings_go_to_the_day_log_not_the_terminal(tmp_path, capsys):
 
     from scipy import optimize
 
-    from pipeline.cli_common import run_handler
+    from pipeline.cli.common import run_handler
 
     def handler(args):
         optimize.fsolve(lambda x: x * x + 1.0, 1.0)  # no root: scipy warns it makes no progress
@@ -130,7 +130,7 @@ def test_ctrl_c_ends_with_one_line_exit_130_and_a_log_entry(tmp_path, command):
 
 
 def test_a_stage_with_nothing_to_do_says_so(capsys):
-    from pipeline.cli_common import summary
+    from pipeline.cli.common import summary
 
     assert summary("reduce", []) == 0
     assert capsys.readouterr().out == "reduce: no runs to process\n"

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from pipeline.check import check_campaign
-from pipeline.cli_common import quiet_third_parties
+from pipeline.cli.common import quiet_third_parties
 from pipeline.ingest.campaign import ingest_campaign
 from pipeline.synthetic.campaign import write_example_campaign
 

@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.cli_dem_studies import SWEEP_PRINTED, WORK_PRECISION_PRINTED, format_rows
+from pipeline.cli.dem_studies import SWEEP_PRINTED, WORK_PRECISION_PRINTED, format_rows
 from pipeline.scaleout import map_tasks
 from pipeline.studies.convergence import (
     DT_FRACTIONS,

@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the repo
 
 from report.support import make_example, write_results, write_synthetic_runs  # noqa: E402
 
-from pipeline.cli_common import quiet_third_parties  # noqa: E402
+from pipeline.cli.common import quiet_third_parties  # noqa: E402
 from pipeline.report import build_report  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]

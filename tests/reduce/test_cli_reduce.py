@@ -6,7 +6,8 @@ import argparse
 import pytest
 from reduce.support import build_model_run, model_plan, run_cli
 
-from pipeline import cli, cli_reduce
+from pipeline import cli
+from pipeline.cli import reduce as cli_reduce
 
 
 def test_register_adds_the_command_with_help(capsys):

@@ -137,7 +137,7 @@ def test_raw_only_report_shows_missing_inputs_and_failures(raw_only_report):
 def test_cli_report(raw_only_report, capsys):
     import argparse
 
-    from pipeline.cli_report import cmd_report, register
+    from pipeline.cli.report import cmd_report, register
 
     parser = argparse.ArgumentParser(prog="pipeline")
     register(parser.add_subparsers(dest="command"))
@@ -154,7 +154,7 @@ def test_cli_report(raw_only_report, capsys):
 def test_cli_nothing_to_report(tmp_path, capsys):
     import argparse
 
-    from pipeline.cli_report import cmd_report
+    from pipeline.cli.report import cmd_report
 
     assert cmd_report(argparse.Namespace(out=tmp_path, campaign=None, alpha_u=None)) == 1
     assert "nothing to report" in capsys.readouterr().err

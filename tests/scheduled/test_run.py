@@ -7,7 +7,8 @@ import socket
 import pytest
 from scheduled.support import RUNS, check_outputs, log_text
 
-from pipeline import cli, cli_run
+from pipeline import cli
+from pipeline.cli import run as cli_run
 from pipeline.ingest.campaign import RunOutcome
 from pipeline.reduce.stage import run_files
 from pipeline.scheduled import LockHeld, RunLock, Stage, run_campaign

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, Parser, existing_dir
+from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, Parser, existing_dir
 
 
 def register(subparsers) -> argparse.ArgumentParser:

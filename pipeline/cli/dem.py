@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from pipeline.cli_common import (
+from pipeline.cli.common import (
     EXIT_RUN_FAILED,
     EXIT_USAGE,
     add_scaleout_arguments,

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from pipeline import __version__
-from pipeline.cli_common import (  # noqa: F401  (EXIT_* re-exported for callers)
+from pipeline.cli.common import (  # noqa: F401  (EXIT_* re-exported for callers)
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_RUN_FAILED,
@@ -74,23 +74,23 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--every", type=int, default=10, metavar="N", help="overlay every N-th frame (default 10)")
     video.set_defaults(handler=_cmd_video)
 
-    from pipeline import (  # commands with their own modules
-        cli_campaign,
-        cli_check,
-        cli_dem,
-        cli_model,
-        cli_reduce,
-        cli_report,
-        cli_run,
+    from pipeline.cli import (  # commands with their own modules
+        campaign,
+        check,
+        dem,
+        model,
+        reduce,
+        report,
+        run,
     )
 
-    cli_check.register(sub)
-    cli_reduce.register(sub)
-    cli_model.register(sub)
-    cli_dem.register(sub)
-    cli_report.register(sub)
-    cli_run.register(sub)
-    cli_campaign.register(sub)
+    check.register(sub)
+    reduce.register(sub)
+    model.register(sub)
+    dem.register(sub)
+    report.register(sub)
+    run.register(sub)
+    campaign.register(sub)
     return parser
 
 
@@ -173,11 +173,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     if argv[:1] == ["dem"] and argv[1:2]:  # `dem OUT` has a positional: studies dispatch first
-        from pipeline import cli_dem_studies
+        from pipeline.cli import dem_studies
 
-        if argv[1] in cli_dem_studies.STUDY_COMMANDS:
+        if argv[1] in dem_studies.STUDY_COMMANDS:
             return run_handler(argparse.Namespace(command="dem " + argv[1]),
-                               lambda _args: cli_dem_studies.main(argv[1:]))
+                               lambda _args: dem_studies.main(argv[1:]))
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -185,6 +185,3 @@ def _main(argv: list[str]) -> int:
         return EXIT_USAGE
     return run_handler(args, args.handler)
 
-
-if __name__ == "__main__":
-    sys.exit(main())

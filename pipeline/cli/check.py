@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from pipeline.cli_common import EXIT_OK, EXIT_RUN_FAILED, existing_dir
+from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, existing_dir
 
 
 def register(subparsers) -> argparse.ArgumentParser:

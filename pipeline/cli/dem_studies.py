@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline.cli_common import (
+from pipeline.cli.common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
@@ -42,7 +42,7 @@ WORK_PRECISION_PRINTED = ("grain_scale", "n_spheres", "dt_fraction", "dt_s", "ru
 def _values(name: str, low: float, high: float = math.inf, low_open: bool = False):
     """Argument type: a number, a comma list or a range start:stop:step (``pipeline model``'s
     grammar), each value checked against the domain."""
-    from pipeline.cli_model import _values as parse_values
+    from pipeline.cli.model import _values as parse_values
 
     def parse(text: str) -> list[float]:
         return parse_values(text, name, low, high, low_open)
@@ -391,7 +391,7 @@ def cmd_slits(args) -> int:
 
 def build_parser():
     """``pipeline dem`` with only the ``sweep`` and ``convergence`` subcommands."""
-    from pipeline.cli_common import Parser
+    from pipeline.cli.common import Parser
 
     parser = Parser(prog="pipeline dem", description="DEM studies under eq. 5's assumptions "
                     "(docs/dem_studies.md).")

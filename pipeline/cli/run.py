@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli_common import (  # noqa: F401
+from pipeline.cli.common import (  # noqa: F401
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
@@ -23,7 +23,7 @@ from pipeline.cli_common import (  # noqa: F401
     summary,
     task_runner,
 )
-from pipeline.cli_dem import scale_type
+from pipeline.cli.dem import scale_type
 
 #: Exit code when another ``pipeline run`` holds the lock on OUT.
 EXIT_LOCKED = 3
@@ -77,7 +77,7 @@ def dem_stage(args):
     """The DEM replicate as a per-run stage of ``pipeline run`` (on the workers asked for)."""
     import functools
 
-    from pipeline.cli_dem import RunProgress
+    from pipeline.cli.dem import RunProgress
     from pipeline.replicate.stage import dem_campaign
     from pipeline.scheduled import Stage
 

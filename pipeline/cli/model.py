@@ -11,7 +11,7 @@ import math
 import sys
 from pathlib import Path
 
-from pipeline.cli_common import (
+from pipeline.cli.common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
