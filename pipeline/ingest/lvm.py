@@ -58,7 +58,7 @@ The data rows are parsed as :mod:`pipeline.ingest.delimited` parses them, with i
   array whose rows are the channels. Were there another segment, its header would not parse
   as numbers: the fast path declines, as it does for any text cell, comment or ragged row;
 - the *pandas path* otherwise: the whole file is read, its segments found and each block
-  parsed by :func:`pipeline.ingest.delimited.parse_block`, which explains any error.
+  parsed by :func:`pipeline.ingest.text_table.parse_block`, which explains any error.
 
 Nothing is written next to the raw file (unlike lvm_read, which caches a pickle there).
 
@@ -80,7 +80,8 @@ from datetime import datetime
 from pathlib import Path
 
 from pipeline.errors import InputError
-from pipeline.ingest.delimited import (
+from pipeline.ingest.log_spec import ChannelHeader, LogHeader, LogSpec, check_time_base
+from pipeline.ingest.text_table import (
     FloatColumns,
     FrameColumns,
     Head,
@@ -101,7 +102,6 @@ from pipeline.ingest.delimited import (
     time_base,
     trim_blank_tail,
 )
-from pipeline.ingest.log_spec import ChannelHeader, LogHeader, LogSpec, check_time_base
 from pipeline.run import RawChannel, RawLog
 
 SUFFIXES = (".lvm",)

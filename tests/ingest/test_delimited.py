@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.ingest import delimited
+from pipeline.ingest import delimited, text_table
 from pipeline.ingest.log_spec import LogSpec
 from pipeline.ingest.registry import read_log
 
@@ -41,7 +41,7 @@ def read_both_paths(path: Path, monkeypatch, module=delimited, **options):
     with monkeypatch.context() as patch:
         patch.setattr(module, "read_floats", spy)
         fast = read_log(path, LogSpec(file=path.name, **options))
-        patch.setattr(delimited, "FAST_PATH", False)
+        patch.setattr(text_table, "FAST_PATH", False)
         slow = read_log(path, LogSpec(file=path.name, **options))
     assert taken == [True, False], "the fast path was not taken"
     return fast, slow
@@ -141,7 +141,7 @@ def test_irregular_time_column_gives_explicit_times(tmp_path):
 
 @pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
 def test_decimal_comma_with_semicolons_crlf_and_blank_lines(tmp_path, monkeypatch, fast):
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     path = write(tmp_path, "t;a;b\r\n\r\n0,0;1,5;-2,25\r\n0,5;2,5;nan\r\n\r\n1,0;;3\r\n")
     log = read(path, decimal=",", time_column=0)
     # the pandas path takes a decimal comma with the "c" engine
@@ -386,7 +386,7 @@ GOOD = "t,P1,P2\n" + "".join(f"{k},{k}.5,{-k}\n" for k in range(8))
 @pytest.mark.parametrize("line", ['3,3.5,"-3', '3,"3.5,-3', '3,3"5,-3', '3,3.5,-3"'],
                          ids=["opening", "opening-then-delimiter", "inside", "closing"])
 def test_an_unclosed_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fast, line):
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     lines = GOOD.splitlines()
     lines[4] = line
     path = write(tmp_path, "\n".join(lines) + "\n")
@@ -400,7 +400,7 @@ def test_an_unclosed_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fa
 def test_text_after_a_closing_quote_is_an_error_naming_its_line(tmp_path, monkeypatch, fast):
     """Both quotes present, but the second field goes on past its closing quote: pandas would
     read on into the next lines."""
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     lines = GOOD.splitlines()
     lines[2] = '1,1.5",",-1'
     path = write(tmp_path, "\n".join(lines) + "\n")
@@ -421,7 +421,7 @@ def test_quoted_names_and_quoted_numbers_still_read(tmp_path):
 def test_a_lone_carriage_return_is_an_error_naming_its_line(tmp_path, monkeypatch, fast, where,
                                                             line):
     """pandas and pyarrow end a row at a lone CR; this reader's lines would not."""
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     lines = GOOD.splitlines()
     lines[line - 1] = where
     path = write(tmp_path, "\n".join(lines) + "\n")
@@ -501,7 +501,7 @@ def test_a_utf16_file_is_refused_not_misread(tmp_path):
 @pytest.mark.parametrize("row", [0, 1, 5], ids=["names", "first-data", "later-data"])
 @pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
 def test_a_line_of_100000_extra_fields_is_refused_quickly(tmp_path, monkeypatch, fast, row):
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     lines = GOOD.splitlines()
     lines[row] += "," * 100_000
     path = write(tmp_path, "\n".join(lines) + "\n")
@@ -517,7 +517,7 @@ def test_a_line_of_100000_extra_fields_is_refused_quickly(tmp_path, monkeypatch,
 
 @pytest.mark.parametrize("fast", [True, False], ids=["fast", "pandas"])
 def test_ragged_rows_name_the_first_bad_line(tmp_path, monkeypatch, fast):
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     lines = GOOD.splitlines()
     lines[3], lines[6] = lines[3] + ",9", lines[6][:-3]
     path = write(tmp_path, "\n".join(lines) + "\n")

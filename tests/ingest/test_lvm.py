@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.ingest import delimited, lvm
+from pipeline.ingest import lvm, text_table
 from pipeline.ingest.log_spec import LogSpec
 from pipeline.ingest.registry import read_log
 
@@ -205,7 +205,7 @@ def test_fewer_rows_than_samples_is_flagged_truncated(tmp_path):
 def test_more_rows_than_samples_are_kept_timed_as_written_and_flagged(tmp_path, monkeypatch,
                                                                       fast):
     """Two rows duplicated: 6 declared, 8 found (not a multiple: not two acquisitions)."""
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     rows = ROWS[:3] + ROWS[1:3] + ROWS[3:]
     path = write(tmp_path, FILE_HEADER + segment(rows, samples=6))
     log = read(path)
@@ -228,7 +228,7 @@ def test_an_exact_multiple_of_samples_is_still_acquisitions_not_extra_rows(tmp_p
 @pytest.mark.parametrize("line", ["\f", "\v", " \f "], ids=["form-feed", "vtab", "mixed"])
 def test_a_form_feed_line_in_the_data_is_an_error_not_a_row_of_nan(tmp_path, monkeypatch,
                                                                    fast, line):
-    monkeypatch.setattr(delimited, "FAST_PATH", fast)
+    monkeypatch.setattr(text_table, "FAST_PATH", fast)
     rows = [*ROWS[:3], line, *ROWS[3:]]
     path = write(tmp_path, FILE_HEADER + segment(rows, samples=6))
     with pytest.raises(InputError) as info:
@@ -338,7 +338,7 @@ def read_both_paths(path: Path, monkeypatch, **options):
     with monkeypatch.context() as patch:
         patch.setattr(lvm, "read_floats", spy)
         fast = read(path, **options)
-        patch.setattr(delimited, "FAST_PATH", False)
+        patch.setattr(text_table, "FAST_PATH", False)
         slow = read(path, **options)
     assert taken == [True, False], "the fast path was not taken"
     assert list(fast.channels) == list(slow.channels)
