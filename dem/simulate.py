@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -176,15 +177,31 @@ def simulate(scene: Scene, duration: float, dt: float | None = None,
                          max_overlap, record, monitor)
 
 
-def _simulate(scene, duration, dt, record_every, skin, threads, check_dt, max_overlap, record,
-              monitor):
-    """The run of :func:`simulate` (same arguments)."""
-    if scene.n_spheres == 0:
-        raise ValueError("the scene has no spheres")
-    if not duration > 0:
-        raise ValueError("duration must be > 0")
-    mat = scene.material
-    info = timestep_info(scene)
+class NeighbourLists(NamedTuple):
+    """The contact candidates of a list build, in cell order, with their contact history.
+
+    Sphere pairs: sphere i's partners are ``nb_j[nb_start[i]:nb_start[i + 1]]`` (a half list),
+    their history rows ``nb_hist`` (tangential spring; with rolling resistance also the rolling
+    spring and the twist). Sphere-wall contacts likewise: ``wl_w`` the walls, ``wl_hist`` their
+    history. The field order is the kernels' argument order (``*lists``).
+    """
+
+    nb_start: np.ndarray
+    nb_j: np.ndarray
+    nb_hist: np.ndarray
+    wl_start: np.ndarray
+    wl_w: np.ndarray
+    wl_hist: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, width: int) -> NeighbourLists:
+        """No contact yet: the lists the first build starts from."""
+        starts, history = np.zeros(n + 1, np.int64), np.zeros((0, width))
+        return cls(starts, np.zeros(0, np.uint32), history, starts, np.zeros(0, np.int64), history)
+
+
+def _time_step(scene, dt, record_every, check_dt, info):
+    """The step: the automatic one (a whole number per record) or the given one, checked."""
     if dt is None:
         dt = info.dt_auto
         if record_every is not None and record_every > dt:
@@ -197,191 +214,239 @@ def _simulate(scene, duration, dt, record_every, skin, threads, check_dt, max_ov
             f"(2/omega of the stiffest binary contact at {info.speed:.3g} m/s); use dt <= "
             f"{info.dt_limit:.4g} s, or dt=None for {info.dt_auto:.4g} s (1/50 of the "
             f"{info.contact_time:.4g} s contact time)")
+    return dt
+
+
+class _Spheres:
+    """The run's state: per-sphere arrays (copies of the scene's, permuted together into cell
+    order at every list build), the walls, the box and the contact model's switches."""
+
+    def __init__(self, scene, skin):
+        mat = scene.material
+        n = scene.n_spheres
+        self.x = scene.x.copy()
+        for d in range(3):
+            if scene.period[d] > 0:
+                self.x[:, d] = scene.origin[d] + np.mod(self.x[:, d] - scene.origin[d], scene.period[d])
+        self.v, self.omega = scene.v.copy(), scene.omega.copy()
+        self.radius = scene.radius.copy()
+        self.mass = scene.mass.copy()
+        self.inertia = 0.4 * self.mass * self.radius**2  # solid sphere, I = (2/5) m r^2
+        # in the scene's order, for the result
+        self.radius0, self.mass0, self.inertia0 = self.radius.copy(), self.mass.copy(), self.inertia.copy()
+        self.inv_mass = np.where(scene.fixed, 0.0, 1.0 / self.mass)
+        self.inv_inertia = np.where(scene.fixed, 0.0, 1.0 / self.inertia)
+        self.friction = scene.frictional
+        self.rotation = self.friction and scene.rotation
+        if self.friction and not self.rotation:
+            self.omega[~scene.fixed] = 0.0  # locked rotation
+        self.gravity = scene.gravity.copy()
+        self.period, self.origin = scene.period.copy(), scene.origin.copy()
+        self.rolling = scene.rolling_resistant
+        self.width = 7 if self.rolling else 3  # contact history: tangential spring, rolling spring, twist
+        self.walls = np.array([w.row(mat.friction, mat.rolling_friction) for w in scene.walls]
+                              ).reshape(len(scene.walls), WALL_ROW)
+        self.has_walls = len(scene.walls) > 0
+        self.p = mat.kernel_parameters()
+        self.skin = 0.2 * float(self.radius.max()) if skin is None else float(skin)
+        for d in range(3):
+            if 0 < self.period[d] < 2 * (2 * self.radius.max() + self.skin):
+                raise ValueError(f"periodic length {self.period[d]:.4g} along axis {'xyz'[d]} is below "
+                                 "2 (2 r_max + skin): a sphere could touch two images of another")
+        self.f = np.zeros((n, 3))  # zero on entry to the force kernel (kick_drift zeroes it)
+        self.torque = np.zeros((n, 3))
+        self.wall_acc = np.zeros((len(self.walls), 3))
+        self.mobile_mass = np.where(scene.fixed, 0.0, self.mass)
+        self.release_x = scene.release_x.copy()  # inf: never released (free, or fixed for good)
+        self.inflow = bool(np.isfinite(self.release_x).any())
+        self.ids = np.arange(n)  # ids[i]: the scene's index of the sphere now at position i
+        self.forces = (kernels.forces_rolling if self.rolling else
+                       kernels.forces_friction if self.friction else kernels.forces_frictionless)
+
+    def rebuild(self, old: NeighbourLists):
+        """Sort the spheres into cell order and build the lists (``(lists, slab_start,
+        ncolors)``); None if x is not finite."""
+        perm, grid, cell_start, slab_start, ncolors, ok = kernels.cell_sort(
+            self.x, self.radius, self.period, self.origin, self.skin)
+        if not ok:
+            return None
+        kernels.permute_spheres(perm, (self.x, self.v, self.omega),
+                                (self.radius, self.inv_mass, self.inv_inertia, self.mass, self.inertia,
+                                 self.mobile_mass, self.release_x), self.ids)
+        new = kernels.build_lists(self.x, self.radius, self.inv_mass, self.walls, self.period, self.skin, grid,
+                                  cell_start, perm, *old, self.friction, self.width)
+        return NeighbourLists(*new), slab_start, ncolors
+
+    def force(self, dt, lists: NeighbourLists, wl_force, slab_start, ncolors, history: bool) -> float:
+        """Contact forces and torques into ``f`` and ``torque`` (and ``wl_force``); returns the
+        largest overlap over the smaller radius."""
+        return self.forces(self.x, self.v, self.omega, self.radius, self.inv_mass, self.f, self.torque,
+                           self.period, self.walls, self.p, self.rotation, history, dt, *lists, wl_force,
+                           slab_start, ncolors)
+
+    def kick_drift(self, dt, halves, spin, x_ref, entries, wl_force) -> bool:
+        """Half kick(s) and a drift; True when the lists are due for a rebuild."""
+        return kernels.kick_drift(dt, halves, self.x, self.v, self.omega, self.f, self.torque, self.inv_mass,
+                                  self.inv_inertia, self.gravity, self.period, self.origin, spin, x_ref, self.skin,
+                                  self.has_walls, entries, wl_force, self.wall_acc)
+
+    def kick(self, dt, spin, entries, wl_force) -> None:
+        """The closing half kick before a record."""
+        kernels.kick(dt, self.v, self.omega, self.f, self.torque, self.inv_mass, self.inv_inertia, self.gravity,
+                     spin, entries, wl_force, self.wall_acc)
+
+    def release(self) -> int:
+        """Set free the inflow spheres past their inlet; returns how many."""
+        free = np.flatnonzero(self.x[:, 0] >= self.release_x)
+        if free.size:
+            self.inv_mass[free] = 1.0 / self.mass[free]
+            self.inv_inertia[free] = 1.0 / self.inertia[free]
+            self.mobile_mass[free] = self.mass[free]
+            self.release_x[free] = np.inf
+        return int(free.size)
+
+    def kinetic_energy(self) -> float:
+        return (0.5 * np.sum(self.mass * np.sum(self.v**2, axis=1))
+                + 0.5 * np.sum(self.inertia * np.sum(self.omega**2, axis=1)))
+
+    def potential(self) -> float:
+        """Potential energy of the mobile spheres in gravity, up to a constant, J."""
+        return float(self.mobile_mass @ (self.x @ self.gravity))
+
+
+class _Records:
+    """The records of a run and the monitor's view at each; builds the result."""
+
+    def __init__(self, scene, spheres: _Spheres, n_records, record, monitor, dt, info, threads):
+        n = scene.n_spheres
+        self.spheres, self.record, self.monitor = spheres, record, monitor
+        self.dt, self.info, self.threads = dt, info, threads
+        self.rec = {name: np.zeros((n_records, n, 3) if name in record else (n_records, 0, 3))
+                    for name in ("x", "v", "omega")}
+        self.t = np.zeros(n_records)
+        self.wall = np.zeros((n_records, len(spheres.walls), 3))
+        self.wall_names = [w.name for w in scene.walls]
+        self.count = 0  # records stored
+
+    def store(self, step, steps_in_interval, lists: NeighbourLists, wl_force) -> bool:
+        """The next record; returns True when the monitor asks to stop."""
+        s, k = self.spheres, self.count
+        self.t[k] = step * self.dt
+        state = {"x": s.x, "v": s.v, "omega": s.omega}
+        for name in self.record:
+            self.rec[name][k][s.ids] = state[name]
+        self.wall[k] = s.wall_acc / max(steps_in_interval, 1)
+        s.wall_acc[:] = 0.0
+        self.count += 1
+        if self.monitor is None:
+            return False
+        touching = np.flatnonzero(np.any(wl_force != 0.0, axis=1))
+        rows = np.repeat(np.arange(len(s.x)), np.diff(lists.wl_start))
+        return bool(self.monitor(MonitorState(
+            t=step * self.dt, x=s.x, v=s.v, omega=s.omega, radius=s.radius, mass=s.mass, ids=s.ids,
+            wall_names=self.wall_names, contact_sphere=rows[touching],
+            contact_wall=lists.wl_w[touching], contact_force=wl_force[touching])))
+
+    def result(self, step, rebuilds, worst, released, stopped=False) -> SimulationResult:
+        k, s = self.count, self.spheres
+        return SimulationResult(
+            t=self.t[:k].copy(), x=self.rec["x"][:k], v=self.rec["v"][:k], omega=self.rec["omega"][:k],
+            wall_forces=self.wall[:k], wall_names=self.wall_names, dt=self.dt,
+            dt_limit=self.info.dt_limit, contact_time=self.info.contact_time, radius=s.radius0,
+            mass=s.mass0, n_steps=step, rebuilds=rebuilds, max_overlap=worst, threads=self.threads,
+            inertia=s.inertia0, stopped_early=stopped, released=released)
+
+
+def _simulate(scene, duration, dt, record_every, skin, threads, check_dt, max_overlap, record,
+              monitor):
+    """The run of :func:`simulate` (same arguments): set up, first lists and forces, then
+    velocity Verlet with a fused kick + kick-drift between records."""
+    if scene.n_spheres == 0:
+        raise ValueError("the scene has no spheres")
+    if not duration > 0:
+        raise ValueError("duration must be > 0")
+    info = timestep_info(scene)
+    dt = _time_step(scene, dt, record_every, check_dt, info)
     n_steps = max(1, int(round(duration / dt)))
     every = n_steps if record_every is None else max(1, int(round(record_every / dt)))
     threads = kernels.set_threads(1 if threads is None else threads)
+    s = _Spheres(scene, skin)
 
-    # state (copies: the scene is not modified)
-    n = scene.n_spheres
-    x = scene.x.copy()
-    for d in range(3):
-        if scene.period[d] > 0:
-            x[:, d] = scene.origin[d] + np.mod(x[:, d] - scene.origin[d], scene.period[d])
-    v, omega = scene.v.copy(), scene.omega.copy()
-    radius = scene.radius.copy()
-    mass = scene.mass.copy()
-    inertia = 0.4 * mass * radius**2  # solid sphere, I = (2/5) m r^2
-    radius0, mass0, inertia0 = radius.copy(), mass.copy(), inertia.copy()  # original order
-    inv_mass = np.where(scene.fixed, 0.0, 1.0 / mass)
-    inv_inertia = np.where(scene.fixed, 0.0, 1.0 / inertia)
-    friction = scene.frictional
-    rotation = friction and scene.rotation
-    if friction and not rotation:
-        omega[~scene.fixed] = 0.0  # locked rotation
-    gravity = scene.gravity.copy()
-    period, origin = scene.period.copy(), scene.origin.copy()
-    rolling = scene.rolling_resistant
-    width = 7 if rolling else 3  # contact history: tangential spring, rolling spring, twist
-    walls = np.array([w.row(mat.friction, mat.rolling_friction) for w in scene.walls]
-                     ).reshape(len(scene.walls), WALL_ROW)
-    has_walls = len(scene.walls) > 0
-    no_entries, no_forces = np.zeros(0, np.int64), np.zeros((0, 3))  # kick_drift's 1-kick call
-    p = mat.kernel_parameters()
-    skin = 0.2 * float(radius.max()) if skin is None else float(skin)
-    for d in range(3):
-        if 0 < period[d] < 2 * (2 * radius.max() + skin):
-            raise ValueError(f"periodic length {period[d]:.4g} along axis {'xyz'[d]} is below "
-                             "2 (2 r_max + skin): a sphere could touch two images of another")
-    f = np.zeros((n, 3))  # zero on entry to the force kernel (kick_drift zeroes it)
-    torque = np.zeros((n, 3))
-    wall_acc = np.zeros((len(walls), 3))
-    mobile_mass = np.where(scene.fixed, 0.0, mass)
-    release_x = scene.release_x.copy()  # inf: never released (free, or fixed for good)
-    inflow = bool(np.isfinite(release_x).any())
-    ids = np.arange(n)  # ids[i]: the scene's index of the sphere now at position i
-    # per-sphere arrays, permuted together into cell order at every list build
-    per_sphere = ((x, v, omega),
-                  (radius, inv_mass, inv_inertia, mass, inertia, mobile_mass, release_x), ids)
-    forces = (kernels.forces_rolling if rolling else
-              kernels.forces_friction if friction else kernels.forces_frictionless)
-
-    def rebuild(old_lists):
-        """Sort the spheres into cell order and build the lists; None if x is not finite."""
-        perm, grid, cell_start, slab_start, ncolors, ok = kernels.cell_sort(
-            x, radius, period, origin, skin)
-        if not ok:
-            return None
-        kernels.permute_spheres(perm, *per_sphere)
-        new = kernels.build_lists(x, radius, inv_mass, walls, period, skin, grid, cell_start,
-                                  perm, *old_lists, friction, width)
-        return new, slab_start, ncolors
-
-    empty_i, empty_h = np.zeros(n + 1, np.int64), np.zeros((0, width))
-    built = rebuild((empty_i, np.zeros(0, np.uint32), empty_h, empty_i, np.zeros(0, np.int64),
-                     empty_h))
+    built = s.rebuild(NeighbourLists.empty(scene.n_spheres, s.width))
     if built is None:
         raise ValueError("the scene has non-finite positions")
-    (nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist), slab_start, ncolors = built
-    wl_force = np.zeros((len(wl_w), 3))
-    x_ref = x.copy()
-    worst = forces(x, v, omega, radius, inv_mass, f, torque, period, walls, p, rotation, False,
-                   dt, nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist, wl_force, slab_start,
-                   ncolors)
+    lists, slab_start, ncolors = built
+    wl_force = np.zeros((len(lists.wl_w), 3))
+    x_ref = s.x.copy()
+    worst = s.force(dt, lists, wl_force, slab_start, ncolors, history=False)
     if not worst <= max_overlap:
         raise BlowUpError(f"initial overlap of {worst:.3g} radii is above max_overlap = "
                           f"{max_overlap}: the packing is not a valid starting state")
-    for k in range(len(wl_w)):
-        wall_acc[wl_w[k]] += wl_force[k]
+    for k in range(len(lists.wl_w)):
+        s.wall_acc[lists.wl_w[k]] += wl_force[k]
 
     # energy budget: KE(t) <= KE0 + elastic0 + work of gravity (only if g has no periodic part
     # and no moving fixed sphere, an inflow conveyor say, does work on the others)
-    energy_check = not (np.any((period > 0) & (gravity != 0))
+    energy_check = not (np.any((s.period > 0) & (s.gravity != 0))
                         or np.any(scene.v[scene.fixed] != 0.0))
-    budget0 = (0.5 * np.sum(mass * np.sum(v**2, axis=1))
-               + 0.5 * np.sum(inertia * np.sum(omega**2, axis=1))
-               + _initial_elastic_energy(mat, x, radius, period, walls, nb_start, nb_j,
-                                         wl_start, wl_w))
-    potential0 = float(mobile_mass @ (x @ gravity))
+    budget0 = s.kinetic_energy() + _initial_elastic_energy(scene.material, s.x, s.radius, s.period, s.walls,
+                                                           lists.nb_start, lists.nb_j, lists.wl_start, lists.wl_w)
+    potential0 = s.potential()
 
-    n_records = (n_steps + every - 1) // every + 1
-    rec = {name: np.zeros((n_records, n, 3) if name in record else (n_records, 0, 3))
-           for name in ("x", "v", "omega")}
-    t_rec = np.zeros(n_records)
-    wall_rec = np.zeros((n_records, len(walls), 3))
-    state = {"x": x, "v": v, "omega": omega}
-
-    wall_names = [w.name for w in scene.walls]
-
-    def store(k, step, steps_in_interval, lists, wl_force):
-        """Record k; returns True when the monitor asks to stop."""
-        t_rec[k] = step * dt
-        for name in record:
-            rec[name][k][ids] = state[name]
-        wall_rec[k] = wall_acc / max(steps_in_interval, 1)
-        wall_acc[:] = 0.0
-        if monitor is None:
-            return False
-        touching = np.flatnonzero(np.any(wl_force != 0.0, axis=1))
-        rows = np.repeat(np.arange(n), np.diff(lists[3]))
-        return bool(monitor(MonitorState(
-            t=step * dt, x=x, v=v, omega=omega, radius=radius, mass=mass, ids=ids,
-            wall_names=wall_names, contact_sphere=rows[touching],
-            contact_wall=lists[4][touching], contact_force=wl_force[touching])))
-
-    def result(k, step, rebuilds, worst, stopped=False):
-        return SimulationResult(
-            t=t_rec[:k].copy(), x=rec["x"][:k], v=rec["v"][:k], omega=rec["omega"][:k],
-            wall_forces=wall_rec[:k], wall_names=wall_names, dt=dt,
-            dt_limit=info.dt_limit, contact_time=info.contact_time, radius=radius0,
-            mass=mass0, n_steps=step, rebuilds=rebuilds, max_overlap=worst, threads=threads,
-            inertia=inertia0, stopped_early=stopped, released=released)
-
-    lists = (nb_start, nb_j, nb_hist, wl_start, wl_w, wl_hist)
-    released = 0
-    if store(0, 0, 1, lists, wl_force):
-        return result(1, 0, 0, worst, stopped=True)
-    k_rec, rebuilds, since_record = 1, 0, 0
-    spin = rotation
+    records = _Records(scene, s, (n_steps + every - 1) // every + 1, record, monitor, dt, info, threads)
+    released, rebuilds, since_record = 0, 0, 0
+    if records.store(0, 1, lists, wl_force):
+        return records.result(0, 0, worst, released, stopped=True)
+    spin = s.rotation
+    no_entries, no_forces = np.zeros(0, np.int64), np.zeros((0, 3))  # kick_drift's 1-kick call
 
     def fail(message, step):
         return BlowUpError(f"blow-up at t = {step * dt:.6g} s (step {step}): {message}; dt = "
                            f"{dt:.4g} s, stability limit {info.dt_limit:.4g} s",
-                           result(k_rec, step - 1, rebuilds, worst))
+                           records.result(step - 1, rebuilds, worst, released))
 
     moved = None  # rebuild flag of a fused kick + kick-drift, None after a record
     for step in range(1, n_steps + 1):
         if moved is None:
-            moved = kernels.kick_drift(dt, 1, x, v, omega, f, torque, inv_mass, inv_inertia,
-                                       gravity, period, origin, spin, x_ref, skin, has_walls,
-                                       no_entries, no_forces, wall_acc)
-        if inflow:  # inflow spheres past the inlet are set free (a list build pairs them)
-            free = np.flatnonzero(x[:, 0] >= release_x)
-            if free.size:
-                inv_mass[free] = 1.0 / mass[free]
-                inv_inertia[free] = 1.0 / inertia[free]
-                mobile_mass[free] = mass[free]
-                release_x[free] = np.inf
-                released += free.size
+            moved = s.kick_drift(dt, 1, spin, x_ref, no_entries, no_forces)
+        if s.inflow:  # inflow spheres past the inlet are set free (a list build pairs them)
+            freed = s.release()
+            if freed:
+                released += freed
                 moved = True
         if moved:
-            built = rebuild(lists)
+            built = s.rebuild(lists)
             if built is None:
                 raise fail("non-finite positions", step)
             lists, slab_start, ncolors = built
-            wl_force = np.zeros((len(lists[4]), 3))
-            x_ref[:] = x
+            wl_force = np.zeros((len(lists.wl_w), 3))
+            x_ref[:] = s.x
             rebuilds += 1
-        ratio = forces(x, v, omega, radius, inv_mass, f, torque, period, walls, p, rotation,
-                       True, dt, *lists, wl_force, slab_start, ncolors)
+        ratio = s.force(dt, lists, wl_force, slab_start, ncolors, history=True)
         if not ratio <= max_overlap:
             raise fail(f"an overlap reached {ratio:.3g} of the smaller radius (max_overlap = "
                        f"{max_overlap})", step)
         worst = max(worst, ratio)
         if since_record + 1 == every or step == n_steps:
-            kernels.kick(dt, v, omega, f, torque, inv_mass, inv_inertia, gravity, spin,
-                         lists[4], wl_force, wall_acc)
+            s.kick(dt, spin, lists.wl_w, wl_force)
             moved = None
         else:  # this step's second half kick and the next step's first half in one pass
-            moved = kernels.kick_drift(dt, 2, x, v, omega, f, torque, inv_mass, inv_inertia,
-                                       gravity, period, origin, spin, x_ref, skin, has_walls,
-                                       lists[4], wl_force, wall_acc)
+            moved = s.kick_drift(dt, 2, spin, x_ref, lists.wl_w, wl_force)
         since_record += 1
         if since_record == every or step == n_steps:
-            if not (np.isfinite(v).all() and np.isfinite(x).all()):
+            if not (np.isfinite(s.v).all() and np.isfinite(s.x).all()):
                 raise fail("non-finite positions or velocities", step)
             if energy_check:
-                kinetic = (0.5 * np.sum(mass * np.sum(v**2, axis=1))
-                           + 0.5 * np.sum(inertia * np.sum(omega**2, axis=1)))
-                budget = budget0 + float(mobile_mass @ (x @ gravity)) - potential0
+                kinetic = s.kinetic_energy()
+                budget = budget0 + s.potential() - potential0
                 if kinetic > (1.0 + ENERGY_TOLERANCE) * budget + 1e-300:
                     raise fail(f"kinetic energy {kinetic:.4g} J is above the {budget:.4g} J "
                                "that the initial state and gravity can supply", step)
-            stop = store(k_rec, step, since_record, lists, wl_force)
-            k_rec += 1
+            stop = records.store(step, since_record, lists, wl_force)
             since_record = 0
             if stop:
-                return result(k_rec, step, rebuilds, worst, stopped=True)
-    return result(k_rec, n_steps, rebuilds, worst)
+                return records.result(step, rebuilds, worst, released, stopped=True)
+    return records.result(n_steps, rebuilds, worst, released)
 
 
 def _initial_elastic_energy(mat, x, radius, period, walls, nb_start, nb_j, wl_start, wl_w):
