@@ -1,8 +1,16 @@
-"""Progress output: a bar on a terminal, plain log lines otherwise (scheduled runs, pipes)."""
+"""Progress output: a bar on a terminal, plain log lines otherwise (scheduled runs, pipes).
+
+:class:`Progress` counts a stage's runs; :class:`RunProgress` follows one DEM replicate in
+simulated seconds (``pipeline dem``, ``pipeline run --dem``).
+"""
 from __future__ import annotations
 
 import sys
+import time
 from typing import TextIO
+
+#: Plain progress lines of :class:`RunProgress` at every this fraction of a run's simulated duration.
+PLAIN_STEP = 0.1
 
 
 class Progress:
@@ -35,3 +43,49 @@ class Progress:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+class RunProgress:
+    """Simulated-time progress of the run being replicated in the DEM.
+
+    On a terminal a bar per replica in simulated seconds from its first second (the settling of
+    its packing included), with tqdm's estimate of the time left; elsewhere (logs, pipes) a
+    plain line at every tenth of the estimated total with the simulated time, the wall time so
+    far and a linear estimate of the time left. Called as ``progress(run_id, t_s, duration_s)``.
+    """
+
+    def __init__(self, stream: TextIO | None = None, position: int = 0):
+        self.stream = stream or sys.stderr
+        self.position = position  # 1 below the stage's own bar (Progress)
+        self.tty = self.stream.isatty()
+        self.run_id: str | None = None
+        self._bar = None
+        self._start = 0.0
+        self._next = 0.0
+
+    def __call__(self, run_id: str, t_s: float, duration_s: float) -> None:
+        if run_id != self.run_id:
+            self.close()
+            self.run_id, self._start, self._next = run_id, time.perf_counter(), PLAIN_STEP * duration_s
+            if self.tty:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=round(duration_s, 6), desc=f"dem {run_id}", unit="s sim",
+                                 file=self.stream, leave=False, position=self.position,
+                                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3f}/{total:.3f} s "
+                                            "simulated [{elapsed}<{remaining}]")
+        if self._bar is not None:
+            if abs(self._bar.total - duration_s) > 1e-9:  # the estimate firms up once settled
+                self._bar.total = round(duration_s, 6)
+            self._bar.update(round(t_s - self._bar.n, 6))
+        elif t_s >= self._next and t_s > 0:
+            wall = time.perf_counter() - self._start
+            left = wall * (duration_s - t_s) / t_s
+            print(f"dem {run_id}: {t_s:.3f}/{duration_s:.3f} s simulated, {wall:.0f} s wall, "
+                  f"at most ~{left:.0f} s left", file=self.stream, flush=True)
+            self._next += PLAIN_STEP * duration_s
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        self._bar, self.run_id = None, None

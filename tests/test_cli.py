@@ -134,3 +134,65 @@ def test_a_stage_with_nothing_to_do_says_so(capsys):
 
     assert summary("reduce", []) == 0
     assert capsys.readouterr().out == "reduce: no runs to process\n"
+
+
+def test_dem_help_lists_the_replicate_and_the_studies(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["dem", "--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for word in ("[run] OUT", "run DEM replicate", "sweep DEM runup tests", "convergence DEM error",
+                 "slits the slit-size study", "pipeline dem run OUT", "Exit codes"):
+        assert word in text, text
+
+
+@pytest.mark.parametrize("study", ["sweep", "convergence", "slits"])
+def test_a_study_is_a_subcommand_with_its_own_help(capsys, study):
+    with pytest.raises(SystemExit) as info:
+        main(["dem", study, "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: pipeline dem {study} ") and "--out DIR" in out
+
+
+def test_dem_out_is_the_replicate_unless_out_names_a_subcommand(tmp_path, monkeypatch, capsys):
+    """`pipeline dem OUT` is `pipeline dem run OUT`; a folder named `sweep` is the study when
+    given as `sweep` (the error says how to reach the folder), and OUT as `run sweep` or `./sweep`."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sweep").mkdir()
+    assert main(["dem", str(tmp_path)]) == 1  # a folder without run files: the replicate's message
+    assert "pipeline dem: no run files in" in capsys.readouterr().err
+    for argv in (["dem", "run", "sweep"], ["dem", "./sweep"], ["dem", str(tmp_path / "sweep")]):
+        assert main(argv) == 1
+        assert f"pipeline dem: no run files in {argv[-1].removeprefix('./')}" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["dem", "sweep"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "pipeline dem sweep: error: the following arguments are required: --froude, --B, --out" in err
+    assert "for the folder sweep: pipeline dem run sweep" in err
+    with pytest.raises(SystemExit) as info:
+        main(["dem"])  # as before the subcommands: OUT is missing
+    assert info.value.code == 2
+    assert "pipeline dem: error: the following arguments are required: OUT" in capsys.readouterr().err
+
+
+def test_the_parser_is_built_without_the_studies():
+    """The studies' defaults come from pipeline.studies; every other command starts without it."""
+    probe = ("import sys; from pipeline.cli import build_parser; build_parser(); "
+             "print(sorted(m for m in sys.modules if m.startswith(('pipeline.studies', 'pandas', 'numpy'))))")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+
+
+def test_command_modules_share_only_public_names():
+    """Each command module takes from the others (common.py among them) public names only."""
+    import ast
+    from pathlib import Path
+
+    import pipeline.cli
+
+    for path in Path(pipeline.cli.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pipeline.cli"):
+                assert not [a.name for a in node.names if a.name.startswith("_")], (path.name, node.module)

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, Parser, existing_dir
+from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, Parser, existing_dir, no_subcommand
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -26,7 +26,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         "or write a campaign's runs as such a table (docs/campaign_table.md).",
     )
     sub = campaign.add_subparsers(dest="campaign_command", metavar="SUBCOMMAND", parser_class=Parser)
-    campaign.set_defaults(handler=lambda args: _no_subcommand(campaign))
+    campaign.set_defaults(handler=lambda args: no_subcommand(campaign, sys.stderr))
 
     from_table = sub.add_parser(
         "from-table",
@@ -56,7 +56,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     from_table.add_argument("--files", choices=("link", "copy"), default="link",
                             help="link: hard links, copies where a link cannot be made (default); "
                             "copy: always copy")
-    from_table.set_defaults(handler=cmd_from_table, command="campaign from-table")
+    from_table.set_defaults(handler=cmd_campaign_from_table, command="campaign from-table")
 
     table = sub.add_parser(
         "table",
@@ -73,16 +73,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     table.add_argument("--template", dest="template_out", type=Path, metavar="RUN_TOML",
                        help="also write a template for from-table: the first run's merged manifest "
                        "without run_id, date and notes")
-    table.set_defaults(handler=cmd_table, command="campaign table")
+    table.set_defaults(handler=cmd_campaign_table, command="campaign table")
     return campaign
 
 
-def _no_subcommand(parser: argparse.ArgumentParser) -> int:
-    parser.print_help(sys.stderr)
-    return EXIT_USAGE
-
-
-def cmd_from_table(args) -> int:
+def cmd_campaign_from_table(args) -> int:
     """Handler of ``pipeline campaign from-table`` (returns the exit code)."""
     from pipeline.campaign_table_runs import campaign_from_table
     from pipeline.errors import InputError
@@ -99,7 +94,7 @@ def cmd_from_table(args) -> int:
     return EXIT_OK
 
 
-def cmd_table(args) -> int:
+def cmd_campaign_table(args) -> int:
     """Handler of ``pipeline campaign table`` (returns the exit code)."""
     from pipeline.campaign_table_out import campaign_table, table_csv, template_text, write_table
     from pipeline.errors import InputError, UsageError

@@ -1,8 +1,9 @@
-"""What every ``pipeline`` command shares: exit codes, argument types, the stage summary, and
-how a command runs (:func:`run_handler`: quiet third-party output, usage errors, Ctrl-C).
+"""What every ``pipeline`` command shares: exit codes, the parser class, argument types, the
+DEM work options, the stage summary, the aligned table printer, and how a command runs
+(:func:`run_handler`: quiet third-party output, usage errors, Ctrl-C).
 
-Exit codes (README, Commands): 0 all good, 1 some run failed, 2 usage error; 130 interrupted
-(Ctrl-C; the shell's code for SIGINT).
+Exit codes (README, Commands): 0 all good, 1 some run failed, 2 usage error, 3 OUT is locked by
+another ``pipeline run``; 130 interrupted (Ctrl-C; the shell's code for SIGINT).
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
+#: another ``pipeline run`` holds the lock on OUT
+EXIT_LOCKED = 3
 #: 128 + SIGINT, what a shell reports for a program ended by Ctrl-C
 EXIT_INTERRUPTED = 128 + signal.SIGINT
 #: OpenCV's own log level on the terminal: errors only (its warnings, such as the per-video
@@ -24,12 +27,79 @@ EXIT_INTERRUPTED = 128 + signal.SIGINT
 OPENCV_LOG_LEVEL = "ERROR"
 
 
+#: Most values one value-list option (:func:`value_list`) may stand for.
+MAX_VALUES = 1_000_000
+#: How :func:`format_table` shows a missing number (NaN, None).
+MISSING = "—"
+
+
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose usage errors exit 2 with a short message."""
+    """An argument parser whose usage errors exit 2 with a short message.
+
+    Two additions to :class:`argparse.ArgumentParser`, both keyword arguments:
+
+    ``arguments``
+        A function ``arguments(parser)`` that adds the parser's arguments, called the first
+        time the parser parses or prints its help or usage. A subcommand whose defaults come
+        from a heavy module (``pipeline dem convergence``) is registered without importing it,
+        so that every other command starts as fast.
+    ``default_subcommand``
+        The subcommand meant when the first argument names none of the parser's subcommands
+        (and is not ``-h``/``--help``): ``pipeline dem OUT`` is ``pipeline dem run OUT``. A
+        first argument that names a subcommand is that subcommand, even when a folder of that
+        name exists; should its arguments then be wrong, the error says how to give the folder
+        (``pipeline dem run sweep``).
+    """
+
+    def __init__(self, *args, arguments: Callable[[Parser], None] | None = None,
+                 default_subcommand: str | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.pending_arguments = arguments
+        self.default_subcommand = default_subcommand
+        self.subcommands: argparse.Action | None = None
+        #: a line after a usage error, set by the parent (a folder named like this subcommand)
+        self.hint: str | None = None
+
+    def add_subparsers(self, **kwargs):
+        self.subcommands = super().add_subparsers(**kwargs)
+        return self.subcommands
+
+    def complete(self) -> None:
+        """Add the arguments given as ``arguments`` (once)."""
+        if self.pending_arguments is not None:
+            arguments, self.pending_arguments = self.pending_arguments, None
+            arguments(self)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self.complete()
+        if self.default_subcommand is not None and self.subcommands is not None:
+            args = list(sys.argv[1:] if args is None else args)
+            if not args or (args[0] not in self.subcommands.choices and args[0] not in ("-h", "--help")):
+                args.insert(0, self.default_subcommand)
+            elif args[0] in self.subcommands.choices and Path(args[0]).is_dir():
+                self.subcommands.choices[args[0]].hint = (
+                    f"note: {args[0]!r} is taken as the subcommand; for the folder {args[0]}: "
+                    f"{self.prog} {self.default_subcommand} {args[0]}")
+        return super().parse_known_args(args, namespace)
+
+    def format_usage(self) -> str:
+        self.complete()
+        return super().format_usage()
+
+    def format_help(self) -> str:
+        self.complete()
+        return super().format_help()
 
     def error(self, message: str):
         self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n" + (f"{self.hint}\n" if self.hint else ""))
+
+
+def no_subcommand(parser: argparse.ArgumentParser, file=None) -> int:
+    """The handler of a command given without its subcommand: its help (on ``file``, default
+    stdout) and exit 2."""
+    parser.print_help(file)
+    return EXIT_USAGE
 
 
 def existing_dir(text: str) -> Path:
@@ -62,6 +132,60 @@ def whole(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
     return value
+
+
+def particle_scale(text: str) -> float:
+    """A particle-count scale in (0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1], got {text!r}") from None
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text!r}")
+    return value
+
+
+def parse_values(text: str, name: str, low: float, high: float = math.inf,
+                 low_open: bool = False) -> list[float]:
+    """Comma-separated numbers or inclusive ranges start:stop:step, checked against a domain
+    (``name`` says which option in the message)."""
+    values: list[float] = []
+    for item in text.split(","):
+        try:
+            parts = [float(p) for p in item.split(":")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number, a comma list (1,2,4) or a range start:stop:step "
+                f"(0.5:8:0.5), got {text!r}") from None
+        if len(parts) == 1:
+            values += parts
+            continue
+        if len(parts) != 3:
+            raise argparse.ArgumentTypeError(f"a range is start:stop:step, got {item!r}")
+        start, stop, step = parts
+        if not all(math.isfinite(v) for v in parts):
+            raise argparse.ArgumentTypeError(f"range bounds must be finite, got {item!r}")
+        if step <= 0 or stop < start:
+            raise argparse.ArgumentTypeError(
+                f"a range start:stop:step needs step > 0 and stop >= start, got {item!r}")
+        count = math.floor((stop - start) / step + 1e-9) + 1  # stop included within rounding
+        if len(values) + count > MAX_VALUES:
+            raise argparse.ArgumentTypeError(f"{text!r} has more than {MAX_VALUES} values")
+        values += [start + i * step for i in range(count)]
+    bad = [v for v in values if not (v > low if low_open else v >= low) or not v <= high]
+    if bad:
+        domain = f"{'>' if low_open else '>='} {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
+        raise argparse.ArgumentTypeError(f"{name} must be {domain}, got {bad[0]:g}")
+    return values
+
+
+def value_list(name: str, low: float, high: float = math.inf, low_open: bool = False):
+    """Argument type: a number, a comma list (1,2,4) or a range start:stop:step, or a comma list
+    of both (:func:`parse_values`), each value in [low, high] ((low, high] with ``low_open``)."""
+    def parse(text: str) -> list[float]:
+        return parse_values(text, name, low, high, low_open)
+    parse.__name__ = name  # argparse names the type in its messages
+    return parse
 
 
 def scheduler_address(text: str) -> str:
@@ -109,6 +233,27 @@ def summary(stage: str, outcomes) -> int:
     return EXIT_RUN_FAILED if failed else EXIT_OK
 
 
+def format_table(table, columns=None, digits: int = 4) -> str:
+    """An aligned text table of a DataFrame's ``columns`` (default all; those it lacks are left
+    out), right-aligned under their names: numbers to ``digits`` significant digits, NaN and
+    None as '—', infinities as '∞' / '-∞', anything else as its text."""
+    def cell(value) -> str:
+        if isinstance(value, float | int) and not isinstance(value, bool):
+            if isinstance(value, float) and math.isnan(value):
+                return MISSING
+            if isinstance(value, float) and math.isinf(value):
+                return "∞" if value > 0 else "-∞"
+            return f"{value:.{digits}g}"
+        return str(value) if value == value and value is not None else MISSING
+
+    columns = list(table.columns) if columns is None else [c for c in columns if c in table]
+    rows = [[cell(v) for v in record] for record in table[columns].itertuples(index=False)]
+    widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)) for r in rows]
+    return "\n".join(lines)
+
+
 def quiet_third_parties() -> None:
     """Keep libraries' notes off the terminal: OpenCV logs errors only (unless OPENCV_LOG_LEVEL
     is set); Python warnings go to the day log (:func:`warnings_to_log`)."""
@@ -143,11 +288,14 @@ def warnings_to_log(command: str, out_dir: Path | None) -> Iterator[None]:
 def run_handler(args, handler: Callable[[argparse.Namespace], int]) -> int:
     """Run a command's handler as every command runs: third-party output quiet, a
     :class:`~pipeline.errors.UsageError` as one line and exit 2, Ctrl-C as one line
-    (:data:`pipeline.errors.INTERRUPTED`), a day-log entry in OUT and exit 130."""
+    (:data:`pipeline.errors.INTERRUPTED`), a day-log entry in OUT and exit 130.
+
+    OUT is ``args.log_out`` when the command sets it (``None``: no day log, as the DEM studies,
+    whose ``--out`` may be any folder), else ``args.out``."""
     from pipeline.errors import INTERRUPTED, UsageError
 
     command = getattr(args, "command", None) or "pipeline"
-    out = getattr(args, "out", None)
+    out = getattr(args, "log_out", getattr(args, "out", None))
     quiet_third_parties()
     try:
         with warnings_to_log(command, out):

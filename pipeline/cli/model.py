@@ -1,7 +1,8 @@
 """``pipeline model``: tables of the analytical runup models and their fit to a campaign's results.
 
-Thin, like :mod:`pipeline.cli`: parses arguments, calls :mod:`pipeline.analytical`, prints and
-sets the exit code (0 all good, 1 the results cannot be used, 2 usage error; README, Commands).
+Thin, like every command of :mod:`pipeline.cli`: parses arguments, calls :mod:`pipeline.analytical`,
+prints and sets the exit code (0 all good, 1 the results cannot be used, 2 usage error; README,
+Commands).
 :func:`register` adds the ``model`` command to the ``pipeline`` parser.
 """
 from __future__ import annotations
@@ -15,53 +16,17 @@ from pipeline.cli.common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_USAGE,
+    MISSING,
     existing_dir,
+    format_table,
+    no_subcommand,
     non_negative,
     positive,
+    value_list,
 )
 
 #: Most rows a ``model runup`` table may have (the product of the value lists).
 MAX_TABLE_ROWS = 1_000_000
-_NO_SHOCK = "—"
-
-
-def _values(text: str, name: str, low: float, high: float = math.inf, low_open: bool = False) -> list[float]:
-    """Comma-separated numbers or inclusive ranges start:stop:step, checked against a domain."""
-    values: list[float] = []
-    for item in text.split(","):
-        try:
-            parts = [float(p) for p in item.split(":")]
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected a number, a comma list (1,2,4) or a range start:stop:step "
-                f"(0.5:8:0.5), got {text!r}") from None
-        if len(parts) == 1:
-            values += parts
-            continue
-        if len(parts) != 3:
-            raise argparse.ArgumentTypeError(f"a range is start:stop:step, got {item!r}")
-        start, stop, step = parts
-        if not all(math.isfinite(v) for v in parts):
-            raise argparse.ArgumentTypeError(f"range bounds must be finite, got {item!r}")
-        if step <= 0 or stop < start:
-            raise argparse.ArgumentTypeError(
-                f"a range start:stop:step needs step > 0 and stop >= start, got {item!r}")
-        count = math.floor((stop - start) / step + 1e-9) + 1  # stop included within rounding
-        if len(values) + count > MAX_TABLE_ROWS:
-            raise argparse.ArgumentTypeError(f"{text!r} has more than {MAX_TABLE_ROWS} values")
-        values += [start + i * step for i in range(count)]
-    bad = [v for v in values if not (v > low if low_open else v >= low) or not v <= high]
-    if bad:
-        domain = f"{'>' if low_open else '>='} {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
-        raise argparse.ArgumentTypeError(f"{name} must be {domain}, got {bad[0]:g}")
-    return values
-
-
-def _option(name: str, low: float, high: float = math.inf, low_open: bool = False):
-    def parse(text: str) -> list[float]:
-        return _values(text, name, low, high, low_open)
-    parse.__name__ = name  # argparse names the type in its messages
-    return parse
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -85,7 +50,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         "jump, and the hydrodynamic + hydrostatic load model. `runup` tabulates them; `fit` "
         "calibrates alpha_u on OUT/results.csv and writes OUT/comparison.csv.",
     )
-    model.set_defaults(handler=lambda args: _no_subcommand(model))
+    model.set_defaults(handler=lambda args: no_subcommand(model))
     sub = model.add_subparsers(dest="model_command", metavar="SUBCOMMAND", parser_class=type(model))
 
     runup = sub.add_parser(
@@ -96,22 +61,22 @@ def register(subparsers) -> argparse.ArgumentParser:
         "the shock speed s/u0, the point-mass runup 1 + Fr^2/2, the hydraulic jump "
         "(sqrt(1 + 8 Fr^2/k) - 1)/2 and the Froude limit above which no shock travels upstream. "
         "Each option takes a value, a comma list (1,2,4) or an inclusive range start:stop:step "
-        f"(0.5:8:0.5), or a comma list of both. In the table '{_NO_SHOCK}' means no upstream shock (eq. 5 has no "
+        f"(0.5:8:0.5), or a comma list of both. In the table '{MISSING}' means no upstream shock (eq. 5 has no "
         "admissible solution); in the CSV it is an empty field.",
     )
-    runup.add_argument("--froude", type=_option("froude", 0.0), required=True, metavar="VALUES",
+    runup.add_argument("--froude", type=value_list("froude", 0.0), required=True, metavar="VALUES",
                        help="approach Froude number(s) Fr = u0/sqrt(g h0), >= 0")
-    runup.add_argument("--B", type=_option("B", 0.0, 1.0), required=True, metavar="VALUES",
+    runup.add_argument("--B", type=value_list("B", 0.0, 1.0), required=True, metavar="VALUES",
                        help="open fraction(s) B = n_slits b / w in [0, 1] (0: check dam)")
-    runup.add_argument("--alpha-u", type=_option("alpha-u", 0.0), required=True, metavar="VALUES",
+    runup.add_argument("--alpha-u", type=value_list("alpha-u", 0.0), required=True, metavar="VALUES",
                        help="outflow velocity ratio(s) alpha_u = u2/u0 through the slits, >= 0")
-    runup.add_argument("--k", type=_option("k", 0.0, low_open=True), default=[1.0], metavar="VALUES",
+    runup.add_argument("--k", type=value_list("k", 0.0, low_open=True), default=[1.0], metavar="VALUES",
                        help="earth-pressure coefficient(s), > 0 (default 1)")
-    runup.add_argument("--density-ratio", type=_option("density-ratio", 0.0, low_open=True),
+    runup.add_argument("--density-ratio", type=value_list("density-ratio", 0.0, low_open=True),
                        default=[1.0], metavar="VALUES",
                        help="rho1/rho0, density behind the shock over the approach density (default 1)")
     runup.add_argument("--csv", action="store_true", help="print CSV instead of an aligned table")
-    runup.set_defaults(handler=_cmd_runup)
+    runup.set_defaults(handler=cmd_model_runup)
 
     fit = sub.add_parser(
         "fit",
@@ -138,34 +103,12 @@ def register(subparsers) -> argparse.ArgumentParser:
                      help="rho1/rho0 for eq. 5 (default: the campaign's, else 1)")
     fit.add_argument("--alpha-u", type=non_negative, default=None, metavar="VALUE",
                      help="do not fit: use this alpha_u for comparison.csv")
-    fit.set_defaults(handler=_cmd_fit)
+    fit.set_defaults(handler=cmd_model_fit)
     return model
 
 
-def _no_subcommand(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return EXIT_USAGE
-
-
-def _cell(value: float) -> str:
-    if math.isnan(value):
-        return _NO_SHOCK
-    if math.isinf(value):
-        return "∞" if value > 0 else "-∞"
-    return f"{value:.5g}"
-
-
-def format_table(table) -> str:
-    """An aligned text table of a DataFrame of floats (NaN shown as '—', inf as '∞')."""
-    columns = list(table.columns)
-    cells = [[_cell(float(v)) for v in row] for row in table.itertuples(index=False)]
-    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(columns)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths, strict=True))]
-    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in cells]
-    return "\n".join(lines)
-
-
-def _cmd_runup(args) -> int:
+def cmd_model_runup(args) -> int:
+    """Handler of ``pipeline model runup`` (returns the exit code)."""
     from pipeline.analytical.tables import runup_table
 
     rows = math.prod(len(v) for v in (args.froude, args.B, args.alpha_u, args.k, args.density_ratio))
@@ -177,15 +120,16 @@ def _cmd_runup(args) -> int:
     if args.csv:
         sys.stdout.write(table.to_csv(index=False, na_rep="", float_format="%.10g"))
     else:
-        print(format_table(table))
+        print(format_table(table, digits=5))
         if table["H_momentum"].isna().any():
-            print(f"{_NO_SHOCK}: no upstream shock: eq. 5 has no root with A > 1 and A B alpha_u < 1 "
+            print(f"{MISSING}: no upstream shock: eq. 5 has no root with A > 1 and A B alpha_u < 1 "
                   "(Fr above froude_limit; froude_limit 0: at no Fr; for alpha_u > 1 also below a "
                   "lower bound)")
     return EXIT_OK
 
 
-def _cmd_fit(args) -> int:
+def cmd_model_fit(args) -> int:
+    """Handler of ``pipeline model fit`` (returns the exit code)."""
     import dataclasses
 
     from pipeline.analytical.campaign_fit import (

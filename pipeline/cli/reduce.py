@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, existing_dir, summary  # noqa: F401
+from pipeline.cli.common import EXIT_RUN_FAILED, existing_dir, summary
 
 
 def register(subparsers) -> argparse.ArgumentParser:

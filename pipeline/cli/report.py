@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, existing_dir, non_negative  # noqa: F401
+from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, existing_dir, non_negative
 
 
 def register(subparsers) -> argparse.ArgumentParser:

@@ -13,20 +13,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.cli.common import (  # noqa: F401
-    EXIT_OK,
-    EXIT_RUN_FAILED,
+from pipeline.cli.common import (
+    EXIT_LOCKED,
     EXIT_USAGE,
     add_scaleout_arguments,
     existing_dir,
     non_negative,
+    particle_scale,
     summary,
     task_runner,
 )
-from pipeline.cli.dem import scale_type
-
-#: Exit code when another ``pipeline run`` holds the lock on OUT.
-EXIT_LOCKED = 3
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -66,7 +62,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     dem = run.add_argument_group("DEM replicates (docs/dem_replicate.md, docs/scaleout.md)")
     dem.add_argument("--dem", action="store_true",
                      help="also replicate every run in the DEM (after reduce; incremental like the other stages)")
-    dem.add_argument("--dem-scale", type=scale_type, default=None, metavar="S",
+    dem.add_argument("--dem-scale", type=particle_scale, default=None, metavar="S",
                      help="particle-count scale in (0, 1] of every replicate, overriding [dem] scale")
     add_scaleout_arguments(dem, "the replicates")
     run.set_defaults(handler=cmd_run)
@@ -77,7 +73,7 @@ def dem_stage(args):
     """The DEM replicate as a per-run stage of ``pipeline run`` (on the workers asked for)."""
     import functools
 
-    from pipeline.cli.dem import RunProgress
+    from pipeline.progress import RunProgress
     from pipeline.replicate.stage import dem_campaign
     from pipeline.scheduled import Stage
 

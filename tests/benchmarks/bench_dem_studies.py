@@ -20,7 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.cli.dem_studies import SWEEP_PRINTED, WORK_PRECISION_PRINTED, format_rows
+from pipeline.cli.common import format_table
+from pipeline.cli.dem import SWEEP_PRINTED, WORK_PRECISION_PRINTED
 from pipeline.scaleout import map_tasks
 from pipeline.studies.convergence import (
     DT_FRACTIONS,
@@ -69,7 +70,7 @@ def main() -> None:
         elapsed = time.perf_counter() - start
         table, fit = fit_sweep(table)
         write_sweep(out, table, fit)
-        print(format_rows(table, ("simulated_s",) + SWEEP_PRINTED))
+        print(format_table(table, ("simulated_s",) + SWEEP_PRINTED))
         print(f"\nsweep wall time {elapsed:.0f} s (sum of case wall times "
               f"{table['wall_time_s'].sum():.0f} s)\n")
         print(within_map(table).to_string())
@@ -82,7 +83,7 @@ def main() -> None:
               f"{reference.duration_s:.3g} s simulated per level, serial", flush=True)
         table = run_convergence(reference, args.dt_fractions, args.scales, on_done=done)
         write_work_precision(out, table)
-        print(format_rows(table, WORK_PRECISION_PRINTED))
+        print(format_table(table, WORK_PRECISION_PRINTED))
     print(f"\ntables in {out}")
 
 

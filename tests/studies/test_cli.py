@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from pipeline.cli.common import EXIT_OK, EXIT_USAGE, Parser
-from pipeline.cli.dem_studies import add_convergence_parser, add_sweep_parser, main
+from pipeline.cli.dem import add_convergence_parser, add_sweep_parser, main
 from pipeline.studies.convergence import WORK_PRECISION_COLUMNS
 from pipeline.studies.sweep import SWEEP_COLUMNS
 
