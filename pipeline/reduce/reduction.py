@@ -249,8 +249,41 @@ def _face_height_on(t: np.ndarray, tracks: dict[str, np.ndarray]) -> np.ndarray 
     return np.interp(t, t_video[ok], eta[ok], left=np.nan, right=np.nan)
 
 
+@dataclass
+class _FaceRecords:
+    """Every barrier sensor on the lowest one's time base, with what the load rules need."""
+
+    t: np.ndarray
+    pressures: np.ndarray  # (sensors, samples), Pa
+    nan_masks: np.ndarray  # (sensors, samples): the sample was filled in, not measured
+    z: np.ndarray  # sensor heights, m
+    noise: np.ndarray  # noise standard deviations, Pa
+    gains: np.ndarray  # relative gain uncertainties
+    eta: np.ndarray | None  # the video's material height at the face, m
+    thresholds: np.ndarray  # load thresholds, Pa
+
+    @classmethod
+    def of(cls, run: Run, sensors: list[BarrierSensor]) -> _FaceRecords:
+        lowest = sensors[0]
+        t = lowest.record.t
+        pressures = np.vstack([
+            s.record.filtered if s is lowest else np.interp(t, s.record.t, s.record.filtered, left=np.nan, right=np.nan)
+            for s in sensors
+        ])
+        nan_masks = np.vstack([
+            s.record.nan_mask if s is lowest else np.interp(t, s.record.t, s.record.nan_mask.astype(float), left=0.0, right=0.0) > 0
+            for s in sensors
+        ])
+        noise = np.array([s.record.noise for s in sensors])
+        return cls(t, pressures, nan_masks, np.array([s.height_m for s in sensors]), noise,
+                   np.array([s.gain_rel_u for s in sensors]), _face_height_on(t, run.tracks),
+                   impact.load_thresholds(noise, pressures))
+
+
 def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQuantities,
             options: dict[str, Any]) -> None:
+    """The impact quantities: arrival and P_peak on the lowest sensor, F'(t) and F'_peak from
+    the profile of all barrier sensors, and the static load after the impact."""
     values = out.values
     for key in ("p_peak_pa", "p_peak_pa_u", "p_peak_raw_pa", "p_peak_time_s", "arrival_time_s",
                 "f_peak_n_per_m", "f_peak_n_per_m_u", "f_peak_time_s", "static_f_n_per_m",
@@ -261,6 +294,18 @@ def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQ
     if not sensors:
         out.flag("no_barrier_sensor")
         return
+    t_arr = _arrival_and_peak(out, sensors, options)
+    if not math.isfinite(t_arr):
+        return
+    face = _FaceRecords.of(run, sensors)
+    _force_peak(out, sensors, face, flow, t_arr)
+    _static_force(out, face, flow, sensors[0].record.cutoff_hz, t_arr, options)
+
+
+def _arrival_and_peak(out: ReducedRun, sensors: list[BarrierSensor], options: dict[str, Any]) -> float:
+    """Arrival, P_peak and saturation on the lowest barrier sensor; returns the arrival time
+    (NaN, flagged, when no impact is found)."""
+    values = out.values
     lowest = sensors[0]
     rec = lowest.record
     t = rec.t
@@ -273,7 +318,7 @@ def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQ
     out.datasets["lowest_sensor_filtered_pa"] = rec.filtered
     if not math.isfinite(t_arr):
         out.flag("no_impact_detected")
-        return
+        return t_arr
 
     peak = impact.frontal_peak(t, rec.filtered, rec.raw, t_arr, options["frontal_window_s"])
     for code in peak.flags:
@@ -291,26 +336,18 @@ def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQ
     if saturated or "sensor_saturated" in peak.flags:
         out.flag("sensor_saturated")
         out.details["saturated_sensors"] = sorted(set(saturated) | ({lowest.name} if "sensor_saturated" in peak.flags else set()))
+    return t_arr
 
-    # all barrier sensors on the lowest one's time base
-    pressures = np.vstack([
-        s.record.filtered if s is lowest else np.interp(t, s.record.t, s.record.filtered, left=np.nan, right=np.nan)
-        for s in sensors
-    ])
-    nan_masks = np.vstack([
-        s.record.nan_mask if s is lowest else np.interp(t, s.record.t, s.record.nan_mask.astype(float), left=0.0, right=0.0) > 0
-        for s in sensors
-    ])
-    z = np.array([s.height_m for s in sensors])
-    noise = np.array([s.record.noise for s in sensors])
-    gains = np.array([s.gain_rel_u for s in sensors])
-    eta = _face_height_on(t, run.tracks)
-    thresholds = impact.load_thresholds(noise, pressures)
-    force, rule = impact.force_per_width(z, pressures, thresholds, flow.barrier_height_m, eta)
-    out.details["load_thresholds_pa"] = dict(zip([s.name for s in sensors], thresholds.tolist(), strict=True))
+
+def _force_peak(out: ReducedRun, sensors: list[BarrierSensor], face: _FaceRecords, flow: FlowQuantities,
+                t_arr: float) -> None:
+    """F'(t) from the pressure profile and its peak F'_peak with its uncertainty."""
+    values = out.values
+    force, rule = impact.force_per_width(face.z, face.pressures, face.thresholds, flow.barrier_height_m, face.eta)
+    out.details["load_thresholds_pa"] = dict(zip([s.name for s in sensors], face.thresholds.tolist(), strict=True))
     out.datasets["force_per_width_n_per_m"] = force
     out.datasets["profile_rule"] = rule
-    fpk = impact.force_peak(t, force, rule, t_arr)
+    fpk = impact.force_peak(face.t, force, rule, t_arr)
     out.details["f_peak_profile_rule"] = impact.RULE_NAMES.get(fpk.rule, "")
     if fpk.index < 0:
         out.flag("profile_single_sensor" if len(sensors) == 1 else "no_force")
@@ -319,19 +356,24 @@ def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQ
             out.flag("profile_single_sensor")
         if fpk.rule == impact.RULE_TOP_ASSUMED:
             out.flag("profile_top_assumed")
-        if nan_masks[:, max(fpk.index - 2, 0): fpk.index + 3].any():
+        if face.nan_masks[:, max(fpk.index - 2, 0): fpk.index + 3].any():
             out.flag("nan_at_peak")
-        at = pressures[:, fpk.index]
-        eta_at = NAN if eta is None else float(eta[fpk.index])
-        weights = impact.force_gradient(z, at, thresholds, flow.barrier_height_m, eta_at)
+        at = face.pressures[:, fpk.index]
+        eta_at = NAN if face.eta is None else float(face.eta[fpk.index])
+        weights = impact.force_gradient(face.z, at, face.thresholds, flow.barrier_height_m, eta_at)
         values["f_peak_n_per_m"], values["f_peak_time_s"] = fpk.value, fpk.time
-        values["f_peak_n_per_m_u"] = unc.force_u(weights, at, noise, gains)
+        values["f_peak_n_per_m_u"] = unc.force_u(weights, at, face.noise, face.gains)
         out.details["f_peak_weights_m"] = dict(zip([s.name for s in sensors], weights.tolist(), strict=True))
     if len(sensors) == 1:  # F' rests on an assumed profile shape, whatever the face height
         out.flag("profile_single_sensor")
 
-    static = impact.static_load(t, z, pressures, noise, t_arr, flow.barrier_height_m, rec.cutoff_hz, eta,
-                                options["static_window_s"], options["static_min_delay_s"])
+
+def _static_force(out: ReducedRun, face: _FaceRecords, flow: FlowQuantities, cutoff_hz: float, t_arr: float,
+                  options: dict[str, Any]) -> None:
+    """The static F' of the deposit after the impact, with noise and calibration uncertainty."""
+    t, eta = face.t, face.eta
+    static = impact.static_load(t, face.z, face.pressures, face.noise, t_arr, flow.barrier_height_m, cutoff_hz,
+                                eta, options["static_window_s"], options["static_min_delay_s"])
     for code in static.flags:
         out.flag(code)
     out.details["static_window_s"] = list(static.window)
@@ -341,10 +383,11 @@ def _impact(run: Run, out: ReducedRun, sensors: list[BarrierSensor], flow: FlowQ
         if eta is not None:
             inside = (t >= static.window[0]) & (t <= static.window[1]) & np.isfinite(eta)
             eta_mean = float(eta[inside].mean()) if inside.any() else NAN
-        weights = impact.force_gradient(z, static.pressures, static.thresholds, flow.barrier_height_m, eta_mean)
-        u_noise = unc.force_u(weights, static.pressures, noise, np.zeros_like(gains)) / math.sqrt(static.independent)
-        u_cal = unc.force_u(weights, static.pressures, np.zeros_like(noise), gains)
-        values["static_f_n_per_m"], values["static_f_n_per_m_u"] = static.value, math.hypot(u_noise, u_cal)
+        weights = impact.force_gradient(face.z, static.pressures, static.thresholds, flow.barrier_height_m, eta_mean)
+        u_noise = unc.force_u(weights, static.pressures, face.noise, np.zeros_like(face.gains)) / math.sqrt(
+            static.independent)
+        u_cal = unc.force_u(weights, static.pressures, np.zeros_like(face.noise), face.gains)
+        out.values["static_f_n_per_m"], out.values["static_f_n_per_m_u"] = static.value, math.hypot(u_noise, u_cal)
 
 
 def _pore_pressure(run: Run, out: ReducedRun, file: str) -> None:
