@@ -24,6 +24,7 @@ from pipeline.analytical.tables import (
     read_results,
 )
 from pipeline.errors import InputError
+from pipeline.paper import DEVIATION_PERCENT
 
 COMPARISON_CSV = "comparison.csv"
 
@@ -159,7 +160,7 @@ def describe_fit(fit: MomentumFit, settings: ModelSettings, results) -> list[str
     lines.append(f"  rms residual of H: {fit.rms_residual:.3g}; runs without an upstream shock at "
                  f"the optimum: {int(fit.inadmissible.sum())}")
     lines.append("  maximum relative deviation of the momentum model vs the data: "
-                 f"{100 * fit.max_relative_deviation:.1f} % (reference paper: < 15.6 % vs its DEM)")
+                 f"{100 * fit.max_relative_deviation:.1f} % (reference paper: < {DEVIATION_PERCENT} % vs its DEM)")
     b = open_fraction(results)
     checks = int(np.sum(b == 0))
     if checks and not math.isnan(fit.alpha_u):

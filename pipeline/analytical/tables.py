@@ -62,8 +62,8 @@ dem_H_momentum                eq. 5 at dem_froude, dem_B (alpha_u, k, density_ra
 dem_H_momentum_rel_dev        dem_shock_depth_ratio
 dem_H_jump, _rel_dev          the hydraulic jump at dem_froude, vs dem_shock_depth_ratio
 dem_H_energy, _rel_dev        point-mass runup 1 + dem_froude^2/2, vs dem_runup_ratio
-dem_max_abs_momentum_rel_dev  the largest |dem_H_momentum_rel_dev| over all runs (the reference
-                              paper reports < 15.6 % between eq. 5 and its DEM)
+dem_max_abs_momentum_rel_dev  the largest |dem_H_momentum_rel_dev| over all runs (to compare with
+                              the reference paper's pipeline.paper.DEVIATION between eq. 5 and its DEM)
 dem_n_particles, dem_wall_s,  particles, wall-clock time (all replicas) and simulated time of the
 dem_simulated_s               replicate
 dem_static_f_n_per_m          the replicate's static load per width, with ``_vs_exp_rel_dev``

@@ -4,14 +4,16 @@
 Pure functions on the results table (a DataFrame with the results.csv columns) and two small
 writers, apart.
 
-Paper section 3.3 (Fig. 3(b)): for b/Dmax <= 1.8 the slit size has minimal influence on alpha2
-(the slits act as a check dam); between 1.8 and 3.6 alpha2 drops by ~23 % (Cs = 0.4) and by
-30-40 % (Cs = 0.6); from 3.6 on it stays constant: b/Dmax = 3.6 is the critical spacing.
+Paper section 3.3 (Fig. 3(b)), its numbers in :mod:`pipeline.paper`: up to b/Dmax =
+``BAND_LOW_MAX`` the slit size has minimal influence on alpha2 (the slits act as a check dam);
+between ``BAND_LOW_MAX`` and ``BAND_HIGH_MIN`` alpha2 drops (by ``ALPHA2_DROP`` per solid
+fraction); from ``BAND_HIGH_MIN`` on it stays constant: that b/Dmax is the critical spacing
+(``CRITICAL_B_OVER_DMAX``).
 
 Rules
 -----
-* **Bands**: ``low`` b/Dmax <= 1.8 (check dams, b/Dmax = 0, included), ``mid``
-  1.8 < b/Dmax < 3.6, ``high`` b/Dmax >= 3.6 (:func:`band_of`).
+* **Bands**: ``low`` b/Dmax <= ``BAND_LOW_MAX`` (check dams, b/Dmax = 0, included), ``mid``
+  between, ``high`` b/Dmax >= ``BAND_HIGH_MIN`` (:func:`band_of`).
 * **Band mean** of alpha2: the plain mean of the runs in the band with an alpha2; its standard
   uncertainty the larger of the standard error of the scatter (n >= 2) and the runs' own
   uncertainties propagated into the mean, sqrt(sum u_i^2)/n (taking the larger avoids counting
@@ -19,16 +21,16 @@ Rules
 * **Drop** from band a to band b: ``1 - mean_b / mean_a`` (positive for a decrease), its
   uncertainty by linear propagation, ``(mean_b/mean_a) sqrt((u_a/mean_a)^2 + (u_b/mean_b)^2)``.
 * **Shows the paper's drop**: the drop from ``low`` to ``high`` is consistent with the paper's
-  range when ``drop +- 2 u`` overlaps it: 0.20-0.26 for Cs = 0.4 ("~23 %" read as 23 +- 3 %),
-  0.30-0.40 for Cs = 0.6; ``n/a`` for other solid fractions or a missing band.
+  range for the group's solid fraction (:data:`PAPER_DROP`, from ``pipeline.paper.ALPHA2_DROP``)
+  when ``drop +- COVERAGE u`` overlaps it; ``n/a`` for other solid fractions or a missing band.
 * **Critical spacing**: the plateau of alpha2 at large spacing, found from the largest b/Dmax
-  down: a b/Dmax joins it while its mean alpha2 lies within 2 combined standard
+  down: a b/Dmax joins it while its mean alpha2 lies within ``COVERAGE`` combined standard
   uncertainties of the plateau's mean, the run-to-run scatter of alpha2 included (the
   standard deviation within the ``low`` band, where the paper finds alpha2 flat: runs of one
   geometry differ by more than their measurement uncertainty); the critical spacing is the smallest b/Dmax on the
   plateau, bracketed below by the largest b/Dmax tested off it. It is reported only when the
-  plateau lies significantly (2 u) below the ``low`` band, i.e. the slits do lower the load.
-  The paper's 3.6 is matched when it lies in (bracket, critical].
+  plateau lies significantly (``COVERAGE`` u) below the ``low`` band, i.e. the slits do lower
+  the load. The paper's critical spacing is matched when it lies in (bracket, critical].
 """
 from __future__ import annotations
 
@@ -38,12 +40,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-BAND_LOW_MAX = 1.8
-BAND_HIGH_MIN = 3.6
+from pipeline.paper import ALPHA2_DROP as PAPER_DROP
+from pipeline.paper import BAND_HIGH_MIN, BAND_LOW_MAX
+from pipeline.paper import CRITICAL_B_OVER_DMAX as PAPER_CRITICAL_B_OVER_DMAX
+
 BANDS = ("low", "mid", "high")
-#: The paper's alpha2 drop between the low and the high band, by solid fraction (section 3.3).
-PAPER_DROP = {0.4: (0.20, 0.26), 0.6: (0.30, 0.40)}
-PAPER_CRITICAL_B_OVER_DMAX = 3.6
 COVERAGE = 2.0
 _TOL = 1e-9
 
@@ -59,7 +60,8 @@ BAND_COLUMNS = (
 
 
 def band_of(b_over_dmax: float) -> str:
-    """``low`` (<= 1.8, check dams included), ``mid`` or ``high`` (>= 3.6); ``""`` for NaN."""
+    """``low`` (<= :data:`BAND_LOW_MAX`, check dams included), ``mid`` or ``high``
+    (>= :data:`BAND_HIGH_MIN`); ``""`` for NaN."""
     if not math.isfinite(b_over_dmax):
         return ""
     if b_over_dmax <= BAND_LOW_MAX + _TOL:
@@ -223,13 +225,13 @@ def describe_bands(bands: pd.DataFrame) -> list[str]:
     lines = []
     for row in bands.itertuples(index=False):
         drop, u = row.drop_low_to_high, row.drop_low_to_high_u
-        text = f"{row.group}: alpha2 drop b/Dmax<=1.8 -> >=3.6: "
+        text = f"{row.group}: alpha2 drop b/Dmax<={BAND_LOW_MAX:g} -> >={BAND_HIGH_MIN:g}: "
         text += f"{100 * drop:.1f} +- {100 * u:.1f} %" if math.isfinite(drop) else "n/a (a band has no run)"
         if row.shows_paper_drop != "n/a":
             text += f" (paper {100 * row.paper_drop_min:.0f}-{100 * row.paper_drop_max:.0f} %: {row.shows_paper_drop})"
         if math.isfinite(row.critical_b_over_dmax):
             text += (f"; critical spacing b/Dmax = {row.critical_b_over_dmax:g} (above {row.critical_bracket_below:g};"
-                     f" paper 3.6: {row.critical_matches_paper})")
+                     f" paper {PAPER_CRITICAL_B_OVER_DMAX:g}: {row.critical_matches_paper})")
         else:
             text += "; no critical spacing found"
         lines.append(text)

@@ -41,6 +41,7 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.errors import InputError, internal_error, isolated
 from pipeline.ingest.campaign import RunOutcome
+from pipeline.paper import DEVIATION_PERCENT
 from pipeline.reduce.results import (
     RESULTS_COLUMNS,
     csv_text,
@@ -481,7 +482,7 @@ def write_dem_tables(out_dir: Path) -> DemTables:
     tables.lines.append(how)
     if len(deviation):
         tables.lines.append(f"maximum |eq. 5 - DEM| / DEM over the replicates: {100 * float(deviation.iloc[0]):.1f} % "
-                            "(reference paper: < 15.6 %)")
+                            f"(reference paper: < {DEVIATION_PERCENT} %)")
     for written_path, written in tables.written.items():
         tables.lines.append(f"{written_path}: {'written' if written else 'unchanged'}")
     return tables

@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import DEVIATION_PERCENT
 from pipeline.report.document import Figure, Paragraph, Section, Table
 from pipeline.report.figures import new_figure, numbers
 from pipeline.report.formatting import MISSING, format_number, format_value_u, is_number
@@ -102,7 +103,7 @@ def replicate_section(inputs: CampaignInputs) -> Section | None:
         f"{format_number(alpha[0], 3) if alpha.size else '—'}; the largest |eq. 5 − DEM| / DEM of the depth "
         f"behind the shock over the replicates is "
         f"{format_number(100 * worst[0], 3) if worst.size and np.isfinite(worst[0]) else '—'} % (the reference "
-        "paper reports < 15.6 % on steady flows; short surges never form its steady shock, which the "
+        f"paper reports < {DEVIATION_PERCENT} % on steady flows; short surges never form its steady shock, which the "
         "steady-inflow DEM runup sweep of docs/dem_studies.md tests)."))
     run_ids = table["run_id"].to_numpy()
     columns, cells = ["run"], [[str(r)] for r in run_ids]

@@ -2,7 +2,8 @@
 
 :func:`slits_section` returns None when the study has not been run, so the report shows nothing;
 otherwise a figure of alpha1, alpha2, the passed fraction and the runup ratio against b/Dmax per
-group (the check dam at 0, the paper's critical spacing 3.6 dashed), the table of the paper's
+group (the check dam at 0, the paper's critical spacing, :data:`pipeline.paper.CRITICAL_B_OVER_DMAX`,
+dashed), the table of the paper's
 claims as the DEM finds them, and the summary table. The DEM result is shown as it is: nothing
 here is fitted or scaled to the paper. A missing, unreadable or malformed file gives a warning
 naming it. Definitions: ``docs/dem_studies.md``. Only reads OUT.
@@ -14,9 +15,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import CRITICAL_B_OVER_DMAX
 from pipeline.report.dem_replicates import stored_bool, text_cell
 from pipeline.report.document import Figure, Paragraph, Section, Table
-from pipeline.report.figures import BAND_HIGH_MIN, legend_outside, line_labels, new_figure, numbers
+from pipeline.report.figures import legend_outside, line_labels, new_figure, numbers
 from pipeline.report.formatting import MISSING, format_number, format_value_u
 from pipeline.report.style import GROUP_COLOURS, GROUP_MARKERS, group_key, group_text
 from pipeline.studies.slits import CLAIMS_COLUMNS, SLITS_CLAIMS_CSV, SLITS_CSV, SLITS_SUMMARY_CSV
@@ -85,13 +87,13 @@ def _spread(table: pd.DataFrame, column: str) -> np.ndarray:
 
 
 def _mark_critical(ax) -> None:
-    ax.axvline(BAND_HIGH_MIN, color="0.35", ls="--", lw=0.9, zorder=1)
-    line_labels(ax, {BAND_HIGH_MIN: f"{BAND_HIGH_MIN:g} (critical, paper)"})
+    ax.axvline(CRITICAL_B_OVER_DMAX, color="0.35", ls="--", lw=0.9, zorder=1)
+    line_labels(ax, {CRITICAL_B_OVER_DMAX: f"{CRITICAL_B_OVER_DMAX:g} (critical, paper)"})
 
 
 def slits_figure(table: pd.DataFrame):
     """alpha1, alpha2, passed fraction and runup ratio against b/Dmax, one line per group, error
-    bars the replicas' spread, the check dam at b/Dmax = 0, the critical spacing 3.6 dashed."""
+    bars the replicas' spread, the check dam at b/Dmax = 0, the paper's critical spacing dashed."""
     fig = new_figure(6.4)
     axes = fig.subplots(2, 2).ravel()
     x = spacing(table)
@@ -112,7 +114,7 @@ def slits_figure(table: pd.DataFrame):
                         marker=GROUP_MARKERS[i % len(GROUP_MARKERS)], ms=5, lw=1, capsize=3, label=legend)
             drawn = True
         if drawn:
-            ax.set_xlim(-0.3, max(np.nanmax(x, initial=0.0) + 0.3, BAND_HIGH_MIN + 0.6))
+            ax.set_xlim(-0.3, max(np.nanmax(x, initial=0.0) + 0.3, CRITICAL_B_OVER_DMAX + 0.6))
         else:
             ax.text(0.5, 0.5, f"no case has {column}", ha="center", va="center", transform=ax.transAxes,
                     color="0.4")
@@ -197,7 +199,7 @@ def slits_section(inputs_dir: Path) -> Section | None:
     section.add(Figure(lambda: slits_figure(table),
                        caption="DEM replica means against b/Dmax per group, error bars ± the replicas' standard "
                        "deviation (the runup ratio's from the runup's); the check dam at b/Dmax = 0; dashed: the "
-                       f"paper's critical spacing {BAND_HIGH_MIN:g}. The DEM result is shown as it is, not tuned "
+                       f"paper's critical spacing {CRITICAL_B_OVER_DMAX:g}. The DEM result is shown as it is, not tuned "
                        "to the paper.",
                        alt="DEM slit-size study against b/Dmax"))
     claims, problem = _read(Path(inputs_dir) / SLITS_CLAIMS_CSV, CLAIMS_COLUMNS, text=True)

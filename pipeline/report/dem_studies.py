@@ -1,9 +1,10 @@
 """The DEM runup sweep section of the report (``OUT/dem_sweep.csv``, ``pipeline dem sweep``).
 
 :func:`sweep_section` returns None when the sweep has not been run, so the report shows nothing
-rather than an empty section; otherwise the fit of alpha_u, the within-15.6 % map (Fr x B),
-the case table and a figure of h1/h0 and face runup/h0 against Fr per B with eq. 5 at the fitted
-alpha_u and the 15.6 % band. Definitions: ``docs/dem_studies.md``. Only reads OUT.
+rather than an empty section; otherwise the fit of alpha_u, the map (Fr x B) of where eq. 5 is
+within the reference paper's deviation (:data:`pipeline.paper.DEVIATION`), the case table and a
+figure of h1/h0 and face runup/h0 against Fr per B with eq. 5 at the fitted alpha_u and that
+band. Definitions: ``docs/dem_studies.md``. Only reads OUT.
 """
 from __future__ import annotations
 
@@ -13,10 +14,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import DEVIATION as PAPER_DEVIATION
+from pipeline.paper import DEVIATION_PERCENT
 from pipeline.report.document import Figure, Paragraph, Section, Table
-from pipeline.report.figures import PAPER_DEVIATION, legend_outside, new_figure, numbers
+from pipeline.report.figures import legend_outside, new_figure, numbers
 from pipeline.report.formatting import MISSING, format_number, format_value
-from pipeline.studies.sweep import SWEEP_CSV, SWEEP_FIT_JSON
+from pipeline.studies.sweep import SWEEP_CSV, SWEEP_FIT_JSON, WITHIN_COLUMN
 
 #: Case table: (column of dem_sweep.csv, header with unit).
 CASE_LAYOUT = (
@@ -24,10 +27,10 @@ CASE_LAYOUT = (
     ("h0_m", "h0 (m)"), ("shock_depth_ratio", "h1/h0 (–)"), ("face_runup_ratio", "face runup/h0 (–)"),
     ("density_ratio", "φ1/φ0 (–)"), ("h1_drift", "h1 drift (–)"), ("shock_speed_m_s", "s (m/s)"),
     ("shock_speed_mass_m_s", "s mass bal. (m/s)"), ("H_model", "eq. 5 h1/h0 (–)"),
-    ("deviation", "deviation (–)"), ("within_15_6", "within 15.6 %"), ("wall_time_s", "wall (s)"),
+    ("deviation", "deviation (–)"), (WITHIN_COLUMN, f"within {DEVIATION_PERCENT} %"), ("wall_time_s", "wall (s)"),
     ("flags", "flags"),
 )
-TEXT_COLUMNS = ("within_15_6", "flags")
+TEXT_COLUMNS = (WITHIN_COLUMN, "flags")
 
 
 def _read_fit(path: Path) -> dict:
@@ -54,7 +57,7 @@ def _fit_text(fit: dict, table: pd.DataFrame) -> str:
 
 
 def _within_text(table: pd.DataFrame) -> str:
-    verdict = table["within_15_6"].astype(str)
+    verdict = table[WITHIN_COLUMN].astype(str)
 
     def where(value: str) -> str:
         sel = table[verdict == value]
@@ -64,7 +67,7 @@ def _within_text(table: pd.DataFrame) -> str:
     dev = numbers(table, "deviation")
     worst = (f" (largest |deviation| {100 * np.nanmax(np.abs(dev)):.1f} %)"
              if np.isfinite(dev).any() else "")
-    return (f"Within 15.6 % of the DEM h1/h0{worst}: {where('yes')}. Outside: {where('no')}. "
+    return (f"Within {DEVIATION_PERCENT} % of the DEM h1/h0{worst}: {where('yes')}. Outside: {where('no')}. "
             f"No model shock (eq. 5 has no admissible root at the fitted alpha_u: Fr above the Froude "
             f"limit): {where('no model shock')}. No DEM h1 (a measurement rule found none; see the "
             f"flags): {where('no DEM h1')}.")
@@ -82,7 +85,7 @@ def _map_table(table: pd.DataFrame) -> Table:
                 row.append(MISSING)
                 continue
             case = sel.iloc[0]
-            verdict = str(case["within_15_6"])
+            verdict = str(case[WITHIN_COLUMN])
             if verdict in ("yes", "no"):
                 mark = "" if verdict == "yes" else ", out"
                 row.append(f"{100 * float(case['deviation']):+.1f} %{mark}")
@@ -90,7 +93,7 @@ def _map_table(table: pd.DataFrame) -> Table:
                 row.append(verdict)
         rows.append(row)
     return Table(["Fr set (–)"] + [f"B = {format_number(b, 3)}" for b in b_values], rows,
-                 caption="Deviation (eq. 5 − DEM)/DEM of h1/h0 per case; “out”: beyond ±15.6 %; "
+                 caption=f"Deviation (eq. 5 − DEM)/DEM of h1/h0 per case; “out”: beyond ±{DEVIATION_PERCENT} %; "
                  "“no model shock”: eq. 5 has no admissible root; “no DEM h1”: not measured; —: no case.",
                  text_columns=set(range(1, 1 + len(b_values))))
 
@@ -109,7 +112,7 @@ def _case_table(table: pd.DataFrame) -> Table:
 def sweep_figure(table: pd.DataFrame):
     """h1/h0 (filled) and face runup/h0 (open) against the measured Fr, per B, with eq. 5 at the
     fitted alpha_u (mean measured rho1/rho0 of that B when the fit used measured ratios) and
-    the band where a DEM point is within 15.6 % of it."""
+    the band where a DEM point is within :data:`pipeline.paper.DEVIATION` of it."""
     import matplotlib as mpl
 
     from pipeline.analytical import momentum_runup
@@ -172,7 +175,7 @@ def sweep_section(inputs_dir: Path) -> Section | None:
     except (OSError, ValueError) as exc:
         section.add(Paragraph(f"{SWEEP_CSV} cannot be read: {exc}", "warning"))
         return section
-    missing = [c for c in ("froude_set", "B", "froude", "shock_depth_ratio", "within_15_6") if c not in table]
+    missing = [c for c in ("froude_set", "B", "froude", "shock_depth_ratio", WITHIN_COLUMN) if c not in table]
     if missing:
         section.add(Paragraph(f"{SWEEP_CSV} lacks the columns {', '.join(missing)}: written by another "
                               "version? Run “pipeline dem sweep” again.", "warning"))
@@ -189,7 +192,7 @@ def sweep_section(inputs_dir: Path) -> Section | None:
     section.add(Figure(lambda: sweep_figure(table),
                        caption="Filled circles: DEM h1/h0 (depth behind the shock); open squares: DEM face "
                        "runup/h0 (eq. 5 does not predict it: shown for comparison); lines: eq. 5 at the fitted "
-                       "alpha_u, ending at the Froude limit; shaded: where a DEM h1/h0 is within 15.6 % of eq. 5 "
+                       f"alpha_u, ending at the Froude limit; shaded: where a DEM h1/h0 is within {DEVIATION_PERCENT} % of eq. 5 "
                        "(the reference paper's largest deviation against its DEM).",
                        alt="DEM runup sweep against eq. 5"))
     section.add(_case_table(table))

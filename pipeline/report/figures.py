@@ -12,14 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import BAND_HIGH_MIN, BAND_LOW_MAX, DEVIATION_PERCENT
+from pipeline.paper import DEVIATION as PAPER_DEVIATION
 from pipeline.report.style import WIDTH_IN, GroupStyles, group_key, group_text
 
-#: b/Dmax band limits of the reference paper (section 3.3): <= 1.8 acts as a check dam,
-#: >= 3.6 is past the critical spacing.
-BAND_LOW_MAX = 1.8
-BAND_HIGH_MIN = 3.6
-#: The reference paper's largest deviation of eq. 5 from its DEM runup, as a fraction.
-PAPER_DEVIATION = 0.156
 #: alpha_u used for the model curves when comparison.csv holds no fit and none is given.
 DEFAULT_ALPHA_U = 0.5
 
@@ -246,7 +242,8 @@ def predicted_runup(results: pd.DataFrame, params: ModelParameters) -> tuple[np.
 
 def predicted_measured_figure(results: pd.DataFrame | None, styles: GroupStyles, params: ModelParameters,
                               dem: pd.DataFrame | None = None):
-    """Predicted against measured runup with the reference paper's ±15.6 % band.
+    """Predicted against measured runup with the band of the reference paper's largest deviation
+    of eq. 5 from its DEM (:data:`pipeline.paper.DEVIATION`).
 
     Returns
     -------
@@ -256,7 +253,7 @@ def predicted_measured_figure(results: pd.DataFrame | None, styles: GroupStyles,
     ax = fig.subplots()
     ax.set_xlabel("measured ratio (–): h1/h0 for eq. 5, R/h for the energy model")
     ax.set_ylabel("predicted ratio (–)")
-    ax.set_title("predicted vs measured runup (band: ±15.6 %, the paper's eq. 5 vs DEM)")
+    ax.set_title(f"predicted vs measured runup (band: ±{DEVIATION_PERCENT} %, the paper's eq. 5 vs DEM)")
     if results is None:
         _no_data(ax, "results.csv absent")
         return fig
@@ -267,7 +264,7 @@ def predicted_measured_figure(results: pd.DataFrame | None, styles: GroupStyles,
     line = np.array([0.0, top])
     ax.plot(line, line, color="k", lw=0.8, label="1:1")
     ax.fill_between(line, line * (1 - PAPER_DEVIATION), line * (1 + PAPER_DEVIATION), color="0.85", lw=0,
-                    label="±15.6 %")
+                    label=f"±{DEVIATION_PERCENT} %")
     keys = group_keys(results)
     for key in styles.keys:
         sel = np.array([k == key for k in keys])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from pipeline import paper
 from pipeline.analytical.tables import open_fraction
 from pipeline.report import figures
 from pipeline.report.document import BulletList, Figure, Paragraph, Section, Table, anchor_for
@@ -75,6 +76,7 @@ def _results_table(inputs: CampaignInputs) -> Table | Paragraph:
 
 
 def _bands_table(bands: pd.DataFrame) -> Table:
+    band_low, band_high = paper.BAND_LOW_MAX, paper.BAND_HIGH_MIN
     rows = []
     for record in bands.to_dict("records"):
         def pct(key: str, record=record) -> str:
@@ -90,10 +92,10 @@ def _bands_table(bands: pd.DataFrame) -> Table:
                      format_value(record.get("shows_paper_drop")), format_number(record.get("critical_b_over_dmax"), 3),
                      format_value(record.get("critical_matches_paper"))])
     return Table(["group (θ-Cs)", "α2 drop low→mid (%)", "α2 drop low→high (%)", "paper drop low→high (%)",
-                  "shows paper drop", "critical b/Dmax (–)", "matches paper 3.6"], rows,
+                  "shows paper drop", "critical b/Dmax (–)", f"matches paper {paper.CRITICAL_B_OVER_DMAX:g}"], rows,
                  text_columns={0, 4, 6},
-                 caption="alpha2_bands.csv: bands b/Dmax ≤ 1.8 (low), 1.8–3.6 (mid), ≥ 3.6 (high); drops "
-                 "± standard uncertainty; —: not determined or not applicable.")
+                 caption=f"alpha2_bands.csv: bands b/Dmax ≤ {band_low:g} (low), {band_low:g}–{band_high:g} (mid), "
+                 f"≥ {band_high:g} (high); drops ± standard uncertainty; —: not determined or not applicable.")
 
 
 def _flags_table(inputs: CampaignInputs) -> Table:
@@ -134,8 +136,9 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     fig3.add(Figure(lambda: figures.fig3_figure(fig3_table, styles),
                     caption=f"α1 (a) and α2 (b) against the relative post spacing b/Dmax per group "
                     f"(inclination θ, solid fraction Cs), error bars ± one standard uncertainty; dashed lines: "
-                    "the band limits b/Dmax = 1.8 and 3.6, the latter the paper's critical spacing; grey: "
-                    f"b/Dmax ≤ 1.8, where the slits act as a check dam. Source: {source}.",
+                    f"the band limits b/Dmax = {paper.BAND_LOW_MAX:g} and {paper.BAND_HIGH_MIN:g}, the latter "
+                    f"the paper's critical spacing; grey: b/Dmax ≤ {paper.BAND_LOW_MAX:g}, where the slits act "
+                    f"as a check dam. Source: {source}.",
                     alt="alpha1 and alpha2 against b/Dmax"))
     if inputs.bands is not None:
         fig3.add(_bands_table(inputs.bands))
@@ -160,7 +163,8 @@ def summary_section(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     predicted.add(Paragraph(_deviation_text(inputs, params)))
     predicted.add(Figure(lambda: figures.predicted_measured_figure(results, styles, params),
                          caption="Filled: eq. 5 vs measured h1/h0; open: energy model vs measured R/h; band: "
-                         "±15.6 %, the reference paper's largest deviation of eq. 5 from its DEM runs. "
+                         f"±{paper.DEVIATION_PERCENT} %, the reference paper's largest deviation of eq. 5 from "
+                         "its DEM runs. "
                          + ("The DEM replicates are compared in the section DEM replicates of the runs."
                             if _has_dem(inputs) else "No DEM replicate in this campaign."),
                          alt="predicted against measured runup"))
@@ -187,10 +191,10 @@ def _deviation_text(inputs: CampaignInputs, params: figures.ModelParameters) -> 
     if not ok.any():
         return "No run has both a measured h1/h0 and an eq. 5 solution."
     deviation = np.abs(momentum[ok] - shock[ok]) / shock[ok]
-    within = int((deviation <= figures.PAPER_DEVIATION).sum())
+    within = int((deviation <= paper.DEVIATION).sum())
     text = (f"Eq. 5 against the measured h1/h0 of {int(ok.sum())} runs: largest relative deviation "
-            f"{100 * deviation.max():.1f} %, {within} of {int(ok.sum())} within ±15.6 % (the reference "
-            "paper's bound against its DEM).")
+            f"{100 * deviation.max():.1f} %, {within} of {int(ok.sum())} within ±{paper.DEVIATION_PERCENT} % "
+            "(the reference paper's bound against its DEM).")
     return f"{text} {_worst_run_text(inputs.results, ok, deviation)} Model parameters: {params.text()}."
 
 
@@ -202,7 +206,7 @@ def _worst_run_text(results, ok: np.ndarray, deviation: np.ndarray) -> str:
     if not np.isfinite(b) or b == 0:  # a check dam: nothing in eq. 5 was fitted to it
         return (f"The largest is {run}, a check dam: there eq. 5 has no free parameter (alpha_u does "
                 "not enter at B = 0), so its deviation tests k and ρ1/ρ0, not the fit.")
-    if deviation.max() <= figures.PAPER_DEVIATION:
+    if deviation.max() <= paper.DEVIATION:
         return (f"The largest is {run} (B = {b:.2f}): within the scatter the paper reports, so eq. 5 "
                 "with these constants describes the campaign.")
     return (f"The largest is {run} (B = {b:.2f}): beyond the paper's bound, so at these constants the "

@@ -1,9 +1,10 @@
 """The slit-size study by DEM: one fixed approach flow per group of the reference paper's Fig. 3
 against a check dam and slit dams of b/Dmax = 1.0 ... 5.0, with replicas for the spread.
 
-The paper (section 3.3, Fig. 3) finds, in its flume tests: alpha1 is not changed by the slit
-size; alpha2 is flat up to b/Dmax ~1.8 (the slits act as a check dam), drops by ~23 % (Cs = 0.4)
-and 30-40 % (Cs = 0.6) from 1.8 to 3.6 and is flat beyond: b/Dmax = 3.6 is the critical spacing.
+The paper (section 3.3, Fig. 3; its numbers in :mod:`pipeline.paper`) finds, in its flume tests:
+alpha1 is not changed by the slit size; alpha2 is flat up to b/Dmax = ``BAND_LOW_MAX`` (the slits
+act as a check dam), drops by ``ALPHA2_DROP`` (by solid fraction) from there to ``BAND_HIGH_MIN``
+and is flat beyond: that b/Dmax is the critical spacing (``CRITICAL_B_OVER_DMAX``).
 This study asks whether the DEM shows the same, and reports what it shows; nothing in it is
 tuned towards the paper.
 
@@ -24,8 +25,9 @@ tuned towards the paper.
 * **Claims** (:func:`claims_table`), judged on the summary: the alpha2 drop between the bands
   and the critical spacing by the experiment's own rules
   (:func:`pipeline.reduce.campaign_view.alpha2_bands`); alpha1 unchanged, alpha2 flat up to
-  1.8 and flat from 3.6 on by a weighted straight-line fit over those slit spacings: flat when
-  the fitted change over the range is within 2 standard errors of zero. Cases too shallow for
+  ``BAND_LOW_MAX`` and flat from ``BAND_HIGH_MIN`` on by a weighted straight-line fit over those
+  slit spacings: flat when the fitted change over the range is within ``COVERAGE`` (of
+  :mod:`pipeline.reduce.campaign_view`) standard errors of zero. Cases too shallow for
   their grains or whose approach flow missed are left out of the claims.
 
 :func:`write_study` writes ``DIR/dem_slits.csv`` (cases), ``dem_slits_summary.csv`` and
@@ -41,6 +43,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import BAND_HIGH_MIN, BAND_LOW_MAX, CRITICAL_B_OVER_DMAX
 from pipeline.physics import G_M_S2, mixture_density
 from pipeline.reduce import campaign_view as cv
 
@@ -241,22 +244,23 @@ def claims_table(cases: pd.DataFrame) -> pd.DataFrame:
         b = slits.b_over_dmax.to_numpy(float)
 
         for name, q, lo, hi in (("alpha1 unchanged by b/Dmax", "alpha1", -math.inf, math.inf),
-                                ("alpha2 flat up to b/Dmax 1.8", "alpha2", 0.0, cv.BAND_LOW_MAX),
-                                ("alpha2 flat from b/Dmax 3.6 on", "alpha2", cv.BAND_HIGH_MIN, math.inf)):
+                                (f"alpha2 flat up to b/Dmax {BAND_LOW_MAX:g}", "alpha2", 0.0, BAND_LOW_MAX),
+                                (f"alpha2 flat from b/Dmax {BAND_HIGH_MIN:g} on", "alpha2", BAND_HIGH_MIN, math.inf)):
             sel = (b >= lo - 1e-9) & (b <= hi + 1e-9)
             rows.append({"group": group, "claim": name, "paper": "flat",
                          **_flat_claim(b[sel], slits[q].to_numpy(float)[sel], slits[f"{q}_u"].to_numpy(float)[sel])})
         for row in bands[bands.group == group].itertuples(index=False):
             paper = cv.paper_drop_range(float(row.solid_fraction))
             drop, u = row.drop_low_to_high, row.drop_low_to_high_u
-            rows.append({"group": group, "claim": "alpha2 drop from b/Dmax <= 1.8 to >= 3.6",
+            rows.append({"group": group, "claim": f"alpha2 drop from b/Dmax <= {BAND_LOW_MAX:g} to >= {BAND_HIGH_MIN:g}",
                          "paper": "n/a" if paper is None else f"{100 * paper[0]:.0f}-{100 * paper[1]:.0f} %",
                          "dem": f"{100 * drop:.1f} ± {100 * u:.1f} %" if math.isfinite(drop) else "a band has no case",
                          "holds": row.shows_paper_drop})
             crit = row.critical_b_over_dmax
-            rows.append({"group": group, "claim": "critical spacing near b/Dmax 3.6", "paper": "3.6",
+            rows.append({"group": group, "claim": f"critical spacing near b/Dmax {CRITICAL_B_OVER_DMAX:g}",
+                         "paper": f"{CRITICAL_B_OVER_DMAX:g}",
                          "dem": (f"{crit:g} (above {row.critical_bracket_below:g})" if math.isfinite(crit)
-                                 else "none: no plateau significantly below the b/Dmax <= 1.8 band"),
+                                 else f"none: no plateau significantly below the b/Dmax <= {BAND_LOW_MAX:g} band"),
                          "holds": row.critical_matches_paper if math.isfinite(crit) else "no"})
     return pd.DataFrame(rows, columns=list(CLAIMS_COLUMNS))
 

@@ -4,7 +4,8 @@
 dict out: a Dask worker can run it); :func:`run_sweep` runs a grid through any ``map_tasks``
 (default: :func:`pipeline.scaleout.map_tasks`, serial); :func:`fit_sweep` fits alpha_u of eq. 5
 (reference paper) to the DEM h1/h0 with :func:`pipeline.analytical.fit_alpha_u` and marks each
-case: within 15.6 % of the DEM (the paper's largest deviation of eq. 5 from its DEM), outside,
+case: within :data:`pipeline.paper.DEVIATION` of the DEM (the paper's largest deviation of eq. 5
+from its DEM), outside,
 no model shock (eq. 5 has no admissible root at the fitted alpha_u: above the Froude limit),
 or no DEM h1 (a measurement rule found none; the flags say why). :func:`write_sweep` writes
 ``OUT/dem_sweep.csv`` (columns :data:`SWEEP_COLUMNS`) and ``OUT/dem_sweep_fit.json``
@@ -23,17 +24,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.paper import DEVIATION as PAPER_DEVIATION
+from pipeline.paper import DEVIATION_PERCENT
 from pipeline.studies.measure import RunupMeasurement, StationRecorder, StationSeries, measure_runup
 from pipeline.studies.runup_scene import RunupScene, RunupSpec, build_runup_scene
 
 SWEEP_CSV = "dem_sweep.csv"
 SWEEP_FIT_JSON = "dem_sweep_fit.json"
-#: The reference paper's largest deviation of eq. 5 from its DEM runup (section 2.2).
-PAPER_DEVIATION = 0.156
 #: Neighbour-list skin, in Dmax: the conveyor moves every step, so a wider skin than dem's
 #: default (0.1 Dmax) halves the list rebuilds (about 8 % faster in a trial).
 SKIN_DMAX = 0.25
-#: ``within_15_6`` values.
+#: The verdict column of dem_sweep.csv (``within_15_6``: named after the paper's deviation).
+WITHIN_COLUMN = "within_" + DEVIATION_PERCENT.replace(".", "_")
+#: :data:`WITHIN_COLUMN` values.
 WITHIN, OUTSIDE, NO_MODEL_SHOCK, NO_DEM_H1 = "yes", "no", "no model shock", "no DEM h1"
 
 #: Columns of dem_sweep.csv, in order (units in the names; docs/dem_studies.md defines each).
@@ -44,7 +47,7 @@ SWEEP_COLUMNS = (
     "face_runup_m", "face_runup_ratio",
     "mass_ratio", "shock_speed_m_s", "shock_speed_mass_m_s", "front_velocity_m_s",
     "alpha_u_mass", "f_peak_n_per_m", "mass_balance_error",
-    "alpha_u", "k", "model_density_ratio", "H_model", "deviation", "within_15_6",
+    "alpha_u", "k", "model_density_ratio", "H_model", "deviation", WITHIN_COLUMN,
     "simulated_s", "dt_s", "contact_time_s", "wall_time_s", "stopped_by_guard", "flags",
 )
 
@@ -186,7 +189,7 @@ class SweepFit:
     density_ratio : str or float
         ``"measured"`` (each case's phi1/phi0) or the value used.
     counts : dict of str to int
-        Cases per ``within_15_6`` value.
+        Cases per :data:`WITHIN_COLUMN` value.
     message : str
     """
 
@@ -221,7 +224,7 @@ def fit_sweep(table: pd.DataFrame, *, k: float = 1.0, density_ratio="measured",
     -------
     table : pandas.DataFrame
         A copy with ``alpha_u``, ``k``, ``model_density_ratio``, ``H_model`` (NaN where eq. 5
-        has no admissible root), ``deviation`` ((H_model - H_DEM)/H_DEM) and ``within_15_6``.
+        has no admissible root), ``deviation`` ((H_model - H_DEM)/H_DEM) and :data:`WITHIN_COLUMN`.
     SweepFit
     """
     from pipeline.analytical import fit_alpha_u, solve_momentum
@@ -259,7 +262,7 @@ def fit_sweep(table: pd.DataFrame, *, k: float = 1.0, density_ratio="measured",
                                np.where(np.abs(deviation) <= PAPER_DEVIATION, WITHIN, OUTSIDE)))
     table["alpha_u"], table["k"] = alpha_u, k_used
     table["model_density_ratio"], table["H_model"] = ratio, model
-    table["deviation"], table["within_15_6"] = deviation, within
+    table["deviation"], table[WITHIN_COLUMN] = deviation, within
     counts = {value: int(np.sum(within == value)) for value in (WITHIN, OUTSIDE, NO_MODEL_SHOCK, NO_DEM_H1)}
     return table, SweepFit(fit=fit, density_ratio=density_ratio, counts=counts, message=message)
 
@@ -268,7 +271,7 @@ def within_map(table: pd.DataFrame) -> pd.DataFrame:
     """Fr (rows, the set values) x B (columns): the deviation in % with its verdict, or why
     there is none ("no model shock", "no DEM h1")."""
     def cell(row) -> str:
-        verdict = row["within_15_6"]
+        verdict = row[WITHIN_COLUMN]
         if verdict in (WITHIN, OUTSIDE):
             mark = "" if verdict == WITHIN else " (out)"
             return f"{100 * row['deviation']:+.1f} %{mark}"
@@ -281,7 +284,7 @@ def within_map(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def summary_text(table: pd.DataFrame, fit: SweepFit) -> str:
-    """The fit and the within-15.6 % map in words."""
+    """The fit and the map of where eq. 5 is within the paper's deviation, in words."""
     lines = []
     if fit.fit is not None:
         f = fit.fit
@@ -294,15 +297,16 @@ def summary_text(table: pd.DataFrame, fit: SweepFit) -> str:
         lines.append(f"no fit: {fit.message}")
 
     def where(value: str) -> str:
-        sel = table[table["within_15_6"] == value]
+        sel = table[table[WITHIN_COLUMN] == value]
         return ", ".join(f"(Fr {r.froude_set:g}, B {r.B:g})" for r in sel.itertuples()) or "none"
 
     n = len(table)
     c = fit.counts
     dev = pd.to_numeric(table["deviation"], errors="coerce").abs()
     worst = f"; largest |deviation| {100 * dev.max():.1f} %" if dev.notna().any() else ""
-    lines.append(f"eq. 5 within 15.6 % of the DEM h1/h0 in {c[WITHIN]} of {n} cases{worst}: {where(WITHIN)}")
-    lines.append(f"outside 15.6 %: {c[OUTSIDE]}: {where(OUTSIDE)}")
+    lines.append(f"eq. 5 within {DEVIATION_PERCENT} % of the DEM h1/h0 in {c[WITHIN]} of {n} cases{worst}: "
+                 f"{where(WITHIN)}")
+    lines.append(f"outside {DEVIATION_PERCENT} %: {c[OUTSIDE]}: {where(OUTSIDE)}")
     lines.append(f"no model shock (eq. 5 inadmissible at the fitted alpha_u, Fr above the Froude "
                  f"limit): {c[NO_MODEL_SHOCK]}: {where(NO_MODEL_SHOCK)}")
     lines.append(f"no DEM h1 (see flags): {c[NO_DEM_H1]}: {where(NO_DEM_H1)}")

@@ -1,6 +1,6 @@
 """The continuous, noise-free model of one synthetic flume run, and the sensor readings it gives.
 
-Numerics only (STYLE.md): parameters and arrays in, arrays out, no I/O. Times are the run's true
+Numerics only: parameters and arrays in, arrays out, no I/O. Times are the run's true
 time t, s, with t = 0 at the gate opening (= the trigger step); positions x along the bed from
 the gate, m; heights z normal to the bed, m.
 
@@ -36,10 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from pipeline.paper import BAND_HIGH_MIN, BAND_LOW_MAX
 from pipeline.physics import G_M_S2
-
-#: Gravitational acceleration, m/s^2 (README, Reduction).
-
 
 # --------------------------------------------------------------------------------------------
 # Design coefficients (reference paper, Fig. 3)
@@ -56,8 +54,6 @@ ALPHA2_FLAT_BY_CS = {0.4: 4.5, 0.6: 3.4}
 #: Relative drop of alpha2 between b/Dmax = 1.8 and 3.6. Paper section 3.3: ~23 % for Cs = 0.4,
 #: 30-40 % for Cs = 0.6 (the middle, 35 %, is used).
 ALPHA2_DROP_BY_CS = {0.4: 0.23, 0.6: 0.35}
-#: The band limits of b/Dmax in Fig. 3(b), paper section 3.3.
-BAND_LOW, BAND_HIGH = 1.8, 3.6
 
 
 def _by_solid_fraction(table: dict[float, float], solid_fraction: float) -> float:
@@ -106,10 +102,11 @@ def alpha2_design(solid_fraction: float, b_over_dmax: float) -> float:
 
 
 def band_fraction(b_over_dmax: float) -> float:
-    """Where b/Dmax lies in the transition band of Fig. 3(b): 0 below 1.8, 1 above 3.6, linear
+    """Where b/Dmax lies in the transition band of Fig. 3(b): 0 up to
+    :data:`pipeline.paper.BAND_LOW_MAX`, 1 from :data:`pipeline.paper.BAND_HIGH_MIN` on, linear
     between. Also drives the quantities that follow how much material the slits let through
     (deposit heights)."""
-    return float(np.clip((b_over_dmax - BAND_LOW) / (BAND_HIGH - BAND_LOW), 0.0, 1.0))
+    return float(np.clip((b_over_dmax - BAND_LOW_MAX) / (BAND_HIGH_MIN - BAND_LOW_MAX), 0.0, 1.0))
 
 
 # --------------------------------------------------------------------------------------------
