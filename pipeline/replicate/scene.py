@@ -281,23 +281,11 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
     width = float(config.width_m)
     periodic = width < flume_width * (1 - 1e-9)
     d_eff = replicate_d_max(material["d_max_m"], config.scale)
-    x_b, h_b = float(barrier["x_m"]), float(barrier["height_m"])
-    slit = is_slit(barrier)
-    flags = []
-    if periodic:
-        flags.append("dem_periodic_slice")
-    if config.scale < 1:
-        flags.append("dem_coarse_grained")
-    if inflow is None:
-        mu_bed, ratio, wet_flags = effective_bed_friction(manifest, config, measured_pore_pressure_ratio)
-        flags += wet_flags
-        bed_rolling = config.rolling_friction * (1.0 - (ratio or 0.0))  # effective stress
-        density = float(material["solid_density_kg_m3"])
-    else:
-        mu_bed = bed_rolling = inflow.bed_friction
-        ratio, density = None, inflow.grain_density_kg_m3
+    flags = (["dem_periodic_slice"] if periodic else []) + (["dem_coarse_grained"] if config.scale < 1 else [])
+    bed = _bed(manifest, config, measured_pore_pressure_ratio, inflow)
+    flags += bed.flags
 
-    mat = dem.Material(density=density,
+    mat = dem.Material(density=bed.grain_density,
                        youngs_modulus=config.youngs_modulus_pa, poisson_ratio=config.poisson_ratio,
                        restitution=config.restitution, friction=config.friction, contact="hertz",
                        rolling_friction=config.rolling_friction)
@@ -308,9 +296,47 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
     else:
         x, radius = release_packing(config, d_eff, width) if grains is None else grains
         scene.add_spheres(x=x, radius=radius)
+    _add_flume_walls(scene, config, bed, width, periodic, back=inflow is None, gate=gate)
 
-    scene.add_plane((0, 0, 0), (0, 0, 1), name="bed", friction=mu_bed, rolling_friction=bed_rolling)
-    if inflow is None:
+    geometry: dict[str, Any] = {
+        "d_max_m": d_eff, "d_max_manifest_m": float(material["d_max_m"]), "scale": config.scale,
+        "width_m": width, "flume_width_m": flume_width, "periodic": periodic,
+        "barrier_type": "slit" if is_slit(barrier) else "check", "barrier_thickness_m": BARRIER_THICKNESS_M,
+        "bed_friction": bed.friction, "bed_rolling_friction": bed.rolling_friction,
+        "pore_pressure_ratio": bed.pore_pressure_ratio, "n_particles": int(scene.n_spheres),
+    }
+    walls, solid = _add_barrier(scene, config, barrier, geometry, d_eff, width, flume_width, periodic)
+    layout = _sensor_layout(manifest, config, barrier, walls, solid, d_eff, width, radius)
+    geometry["barrier_solid_width_m"] = solid
+    return ReplicaScene(scene=scene, layout=layout, geometry=geometry, flags=flags)
+
+
+@dataclass(frozen=True)
+class _Bed:
+    """The bed's contact with the grains, and the grains' density: dry, wet (effective stress)
+    or as an inflow states them."""
+
+    friction: float
+    rolling_friction: float
+    pore_pressure_ratio: float | None
+    grain_density: float
+    flags: list[str]
+
+
+def _bed(manifest: dict[str, Any], config: DemConfig, measured_pore_pressure_ratio: float | None,
+         inflow: InflowGrains | None) -> _Bed:
+    if inflow is not None:
+        return _Bed(inflow.bed_friction, inflow.bed_friction, None, inflow.grain_density_kg_m3, [])
+    mu_bed, ratio, wet_flags = effective_bed_friction(manifest, config, measured_pore_pressure_ratio)
+    bed_rolling = config.rolling_friction * (1.0 - (ratio or 0.0))  # effective stress
+    return _Bed(mu_bed, bed_rolling, ratio, float(manifest["material"]["solid_density_kg_m3"]), list(wet_flags))
+
+
+def _add_flume_walls(scene, config: DemConfig, bed: _Bed, width: float, periodic: bool, *, back: bool,
+                     gate: bool) -> None:
+    """The bed, the release box's back wall, the side walls (or a periodic slice) and the gate."""
+    scene.add_plane((0, 0, 0), (0, 0, 1), name="bed", friction=bed.friction, rolling_friction=bed.rolling_friction)
+    if back:
         scene.add_plane((-config.release_length_m, 0, 0), (1, 0, 0), name="back",
                         friction=config.wall_friction)
     if periodic:
@@ -321,42 +347,44 @@ def build_scene(manifest: dict[str, Any], config: DemConfig, *,
     if gate:
         scene.add_plane((0, 0, 0), (-1, 0, 0), name="gate", friction=config.wall_friction)
 
-    geometry: dict[str, Any] = {
-        "d_max_m": d_eff, "d_max_manifest_m": float(material["d_max_m"]), "scale": config.scale,
-        "width_m": width, "flume_width_m": flume_width, "periodic": periodic,
-        "barrier_type": "slit" if slit else "check", "barrier_thickness_m": BARRIER_THICKNESS_M,
-        "bed_friction": mu_bed, "bed_rolling_friction": bed_rolling, "pore_pressure_ratio": ratio,
-        "n_particles": int(scene.n_spheres),
-    }
+
+def _add_barrier(scene, config: DemConfig, barrier: dict[str, Any], geometry: dict[str, Any], d_eff: float,
+                 width: float, flume_width: float, periodic: bool) -> tuple[tuple[str, ...], float]:
+    """The barrier's boxes (a slit dam's posts and the catch wall behind, or a check dam's
+    plate); returns the walls' names and the barrier's solid width, m. ``geometry`` gets the
+    slits' numbers."""
+    x_b, h_b = float(barrier["x_m"]), float(barrier["height_m"])
     below = -d_eff  # the barrier's boxes reach below the bed: no edge for grains to catch on
-    if slit:
+    if is_slit(barrier):
         posts, slits = _posts(config, flume_width, barrier)
         walls = tuple(scene.add_box((x_b, y_lo, below), (x_b + BARRIER_THICKNESS_M, y_hi, h_b),
                                     name=f"post{j}", friction=config.barrier_friction)
                       for j, (y_lo, y_hi) in enumerate(posts))
         catch_x = x_b + CATCH_WALL_OFFSET_M
         scene.add_plane((catch_x, 0, 0), (-1, 0, 0), name="catch", friction=config.wall_friction)
-        solid = slits["solid_width_m"]
         b = float(barrier["slit_width_m"])
         geometry.update(slits, slit_width_m=b, b_over_dmax=b / d_eff, catch_wall_x_m=catch_x)
-    else:
-        pad = d_eff if periodic else 0.0
-        walls = (scene.add_box((x_b, -pad, below), (x_b + BARRIER_THICKNESS_M, width + pad, h_b),
-                               name="plate", friction=config.barrier_friction),)
-        solid = width
-        geometry.update(n_slits=0, open_fraction=0.0, b_over_dmax=0.0)
+        return walls, slits["solid_width_m"]
+    pad = d_eff if periodic else 0.0
+    walls = (scene.add_box((x_b, -pad, below), (x_b + BARRIER_THICKNESS_M, width + pad, h_b),
+                           name="plate", friction=config.barrier_friction),)
+    geometry.update(n_slits=0, open_fraction=0.0, b_over_dmax=0.0)
+    return walls, width
 
-    area_width = width
+
+def _sensor_layout(manifest: dict[str, Any], config: DemConfig, barrier: dict[str, Any], walls, solid: float,
+                   d_eff: float, width: float, radius: np.ndarray) -> SensorLayout:
+    """Where the replicate's virtual sensors read: the barrier's bands, the basal patches, the
+    depth station."""
+    h_b = float(barrier["height_m"])
     basal = tuple(
         BasalPatch(s["name"], float(s["x_m"]), max(BASAL_PATCH_HALF_M, d_eff),
-                   2.0 * max(BASAL_PATCH_HALF_M, d_eff) * area_width)
+                   2.0 * max(BASAL_PATCH_HALF_M, d_eff) * width)
         for s in manifest.get("sensors", []) if s.get("kind") == "basal_normal" and s.get("x_m") is not None)
-    layout = SensorLayout(
-        barrier_walls=walls, barrier_x_m=x_b, barrier_thickness_m=BARRIER_THICKNESS_M,
+    return SensorLayout(
+        barrier_walls=walls, barrier_x_m=float(barrier["x_m"]), barrier_thickness_m=BARRIER_THICKNESS_M,
         barrier_height_m=h_b, barrier_solid_width_m=solid,
         bands=barrier_bands(manifest.get("sensors", []), h_b), bed_wall="bed", basal=basal,
         depth_station_x_m=float(config.depth_station_x_m), width_m=width, bin_m=d_eff,
         mean_diameter_m=float(2.0 * radius.mean()), height_cell_m=HEIGHT_CELL_FRACTION * d_eff,
     )
-    geometry["barrier_solid_width_m"] = solid
-    return ReplicaScene(scene=scene, layout=layout, geometry=geometry, flags=flags)
