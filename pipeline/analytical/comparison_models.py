@@ -16,10 +16,7 @@ import numpy as np
 
 from pipeline.physics import G_M_S2
 
-__all__ = ["GRAVITY_M_S2", "energy_runup", "jump_runup", "load_model_alpha2", "load_model_force"]
-
-#: Gravitational acceleration, m/s^2 (the one value of pipeline.physics).
-GRAVITY_M_S2 = G_M_S2
+__all__ = ["energy_runup", "jump_runup", "load_model_alpha2", "load_model_force"]
 
 
 def _out(value) -> float | np.ndarray:
@@ -92,7 +89,7 @@ def load_model_force(density_kg_m3, velocity_m_s, depth_m, alpha, k=1.0, inclina
     """
     rho, v, h, al, kk, th = (np.asarray(x, dtype=float) for x in
                              (density_kg_m3, velocity_m_s, depth_m, alpha, k, inclination_deg))
-    return _out(al * rho * v * v * h + 0.5 * kk * rho * GRAVITY_M_S2 * h * h * np.cos(np.radians(th)))
+    return _out(al * rho * v * v * h + 0.5 * kk * rho * G_M_S2 * h * h * np.cos(np.radians(th)))
 
 
 def load_model_alpha2(froude, alpha, k=1.0):

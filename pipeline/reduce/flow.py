@@ -1,7 +1,7 @@
 """Flow quantities of a run: v, h, runup and shock depth (video or ``[reduce]`` overrides), bulk
 density, Froude number, open fraction B and relative post spacing b/Dmax.
 
-Numerics on plain values (STYLE.md): the manifest and the video measurements come in as dicts,
+Numerics on plain values: the manifest and the video measurements come in as dicts,
 numbers go out; no file is opened. Definitions: README, Reduction.
 
 * v, h, runup, shock depth h1 and their standard uncertainties: the video measurements stored
@@ -13,8 +13,8 @@ numbers go out; no file is opened. Definitions: README, Reduction.
 * rho = ``[material] bulk_density_kg_m3`` when given (uncertainty ``bulk_density_kg_m3_u``,
   else 0), else Cs rho_s + (1 - Cs) rho_f (README, input contract) with uncertainty 0: the
   nominal densities are taken as exact.
-* Fr = v / sqrt(g h cos theta), g = 9.81 m/s^2; B = n_slits b / w; b/Dmax = b / Dmax; both 0
-  for a check dam (README, Reduction).
+* Fr = v / sqrt(g h cos theta), g = :data:`pipeline.physics.G_M_S2`; B = n_slits b / w;
+  b/Dmax = b / Dmax; both 0 for a check dam (README, Reduction).
 * h = 0 or v = 0 (override or video) cannot give coefficients: :class:`InputError` naming the
   field, for that run only. No video and no override: v, h stay NaN (the run keeps the ingest
   flag ``no_video``).

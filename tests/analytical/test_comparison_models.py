@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from pipeline.analytical.comparison_models import (
-    GRAVITY_M_S2,
     energy_runup,
     jump_runup,
     load_model_alpha2,
     load_model_force,
 )
+from pipeline.physics import G_M_S2
 
 
 def test_energy_runup():
@@ -37,9 +37,9 @@ def test_jump_runup_without_warnings():
 def test_load_model_alpha2_is_the_force_over_the_dynamic_scale():
     rho, v, h, theta, alpha, k = 1990.0, 2.3, 0.05, 20.0, 1.2, 0.8
     force = load_model_force(rho, v, h, alpha, k, theta)
-    assert force == pytest.approx(alpha * rho * v ** 2 * h + 0.5 * k * rho * GRAVITY_M_S2 * h ** 2
+    assert force == pytest.approx(alpha * rho * v ** 2 * h + 0.5 * k * rho * G_M_S2 * h ** 2
                                   * np.cos(np.radians(theta)))
-    froude = v / np.sqrt(GRAVITY_M_S2 * h * np.cos(np.radians(theta)))
+    froude = v / np.sqrt(G_M_S2 * h * np.cos(np.radians(theta)))
     assert load_model_alpha2(froude, alpha, k) == pytest.approx(force / (rho * v ** 2 * h), rel=1e-13)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
