@@ -33,8 +33,11 @@ import numpy as np
 import pandas as pd
 
 from pipeline import __version__
+from pipeline.reduce import impact
+from pipeline.reduce import signal as sig
 from pipeline.reduce.impact import RULE_NAMES
-from pipeline.reduce.reduction import ReducedRun
+from pipeline.reduce.reduction import BASAL_PAIR_TOLERANCE_M, ReducedRun
+from pipeline.reduce.uncertainty import DEFAULT_GAIN_REL_U
 from pipeline.store import atomic_h5, attr_text, stored_fingerprint
 
 REDUCED_GROUP = "reduced"
@@ -66,20 +69,25 @@ RESULTS_COLUMNS = CONTRACT_COLUMNS + U_COLUMNS + (FLAGS_COLUMN,) + EXTRA_COLUMNS
 TEXT_COLUMNS = ("run_id", "barrier_type", FLAGS_COLUMN, "p_peak_sensor", "velocity_source",
                 "depth_source", "density_source")
 
-#: The rules, in words, stored with every /reduced group.
+#: The rules, in words, stored with every /reduced group (formatted from the constants they state).
 RULES = {
-    "filter": "Butterworth order 4, zero phase (sosfiltfilt); cutoff [reduce] lowpass_hz or min(rate/5, 1000 Hz)",
-    "arrival": "first t >= 0 where the filtered lowest barrier sensor exceeds max(5 sigma_noise, 2 % of its max)",
+    "filter": f"Butterworth order {sig.FILTER_ORDER}, zero phase (sosfiltfilt); cutoff [reduce] lowpass_hz or "
+              f"min(rate/{1 / sig.DEFAULT_CUTOFF_FRACTION:g}, {sig.DEFAULT_CUTOFF_MAX_HZ:g} Hz)",
+    "arrival": f"first t >= 0 where the filtered lowest barrier sensor exceeds max({impact.ARRIVAL_SIGMAS:g} sigma_noise, "
+               f"{100 * impact.ARRIVAL_FRACTION:g} % of its max)",
     "p_peak": "max of the filtered lowest barrier sensor within frontal_window_s after arrival, 3-point parabola",
     "profile": "linear between sensors; two lowest extended to the bed (>= 0); two highest loaded extended to zero, "
-               "cut at the next sensor; unloaded sensors (< max(5 sigma, 0.2 % of max)) count as zero; "
+               f"cut at the next sensor; unloaded sensors (< max({impact.LOAD_SIGMAS:g} sigma, "
+               f"{100 * impact.LOAD_FLOOR_FRACTION:g} % of max)) count as zero; "
                "one loaded sensor: linear to zero at the video face height, else at the midpoint to the next sensor; "
                "clipped at the barrier height",
-    "f_peak": "vertex of a least-squares parabola within 10 ms of the highest F'(t) sample (narrowed for sharp peaks)",
+    "f_peak": f"vertex of a least-squares parabola within {1000 * impact.FORCE_FIT_HALF_WIDTH_S:g} ms of the highest "
+              "F'(t) sample (narrowed for sharp peaks)",
     "static": "mean F' over the last static_window_s of the record, starting >= static_min_delay_s after arrival",
-    "pore_pressure_ratio": "u/sigma of basal sensors at the same x (5 mm), at the peak of sigma",
-    "uncertainty": "linear propagation: sensor noise (pre-trigger, filtered), gain (gain_rel_u, default 1 %), "
-                   "video fit and pixel size, overrides' _u, bulk_density_kg_m3_u",
+    "pore_pressure_ratio": f"u/sigma of basal sensors at the same x ({1000 * BASAL_PAIR_TOLERANCE_M:g} mm), "
+                           "at the peak of sigma",
+    "uncertainty": "linear propagation: sensor noise (pre-trigger, filtered), gain (gain_rel_u, default "
+                   f"{100 * DEFAULT_GAIN_REL_U:g} %), video fit and pixel size, overrides' _u, bulk_density_kg_m3_u",
 }
 
 
