@@ -1,7 +1,7 @@
 """Reduction: calibrated, aligned run records -> P_peak, F'_peak, v, h, rho, Fr, alpha1, alpha2,
 runup and their standard uncertainties (README, Commands and Reduction).
 
-Modules, numerics apart from I/O (STYLE.md):
+Modules, numerics apart from I/O:
 
 - :mod:`pipeline.reduce.signal`: zero-phase low-pass filter, NaN gaps, pre-trigger noise.
 - :mod:`pipeline.reduce.impact`: arrival, frontal peak, pressure profile and F'(t), static

@@ -1,7 +1,7 @@
 """Impact quantities from the barrier and basal sensor records: arrival, P_peak, p(z, t), F'(t),
 F'_peak, the static load and the pore-pressure ratio.
 
-Numerics only (STYLE.md): arrays in, numbers and arrays out; this module never opens a file.
+Numerics only: arrays in, numbers and arrays out; this module never opens a file.
 Pressures in Pa, heights in m (normal to the bed, from the bed), times in s, F' in N/m.
 
 Rules (README, Reduction)

@@ -1,6 +1,6 @@
 """Signal conditioning of the sensor records: NaN gaps, isolated spikes, zero-phase low-pass, pre-trigger noise.
 
-Numerics only (STYLE.md): arrays in, arrays out, no I/O.
+Numerics only: arrays in, arrays out, no I/O.
 
 Rules:
 

@@ -1,6 +1,6 @@
 """Synthetic side-view high-speed video of a run: the spatial flow field and the frames it gives.
 
-Numerics only (STYLE.md): parameters and arrays in, arrays out, no I/O (the files are written by
+Numerics only: parameters and arrays in, arrays out, no I/O (the files are written by
 :mod:`pipeline.synthetic.campaign`). Times are DAQ times t, s (t = 0 at the trigger step); x is
 along the bed from the gate, m; z is normal to the bed, m; pixels are (u, v) = (column, row) with
 integer values at pixel centres (the OpenCV convention). ``cv2`` is imported inside the renderer
@@ -209,7 +209,7 @@ def material_displacement(x_m: np.ndarray, t: np.ndarray, flow: FlowField) -> np
 
 
 def track_truth(flow: FlowField, t: np.ndarray) -> dict[str, np.ndarray]:
-    """The video tracks' truth at DAQ times t (README, Commands tracks, section 6 definitions).
+    """The video tracks' truth at DAQ times t (README, "Video": Tracks).
 
     Parameters
     ----------
