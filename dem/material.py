@@ -305,12 +305,3 @@ class Material:
             return (15.0 * m_eff * speed**2
                     / (16.0 * self.effective_modulus * math.sqrt(r_eff))) ** 0.4
         return speed * math.sqrt(m_eff / self.normal_stiffness)
-
-    def rayleigh_time(self, radius: float) -> float:
-        """Rayleigh-wave crossing time of a sphere, s: ``pi R sqrt(rho/G) / (0.1631 nu +
-        0.8766)`` (Li, Xu & Thornton 2005, Powder Technol. 160, 219, eq. 13)."""
-        if self.contact != "hertz":
-            return math.inf
-        nu = self.poisson_ratio
-        shear = self.softening * self.youngs_modulus / (2.0 * (1.0 + nu))
-        return math.pi * radius * math.sqrt(self.density / shear) / (0.1631 * nu + 0.8766)

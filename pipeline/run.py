@@ -1,6 +1,6 @@
 """The data model: raw logs as readers return them, and a run as the pipeline keeps it.
 
-One model per thing (STYLE.md): readers build :class:`RawLog`; calibration turns its
+One model per thing: readers build :class:`RawLog`; calibration turns its
 :class:`RawChannel` objects into :class:`Channel` objects of a :class:`Run`; the store writes and
 reads a :class:`Run`; tests and the DEM replicate build one with :meth:`Run.from_arrays`.
 """
@@ -92,7 +92,7 @@ class RawChannel(TimeBase):
     def calibrated(self, gain: float, offset: float, *, consume: bool = False) -> np.ndarray:
         """Engineering values ``gain * raw + offset`` as float64.
 
-        This is the one place in the pipeline where a gain is applied (STYLE.md). With
+        This is the one place in the pipeline where a gain is applied. With
         ``consume=True`` a float64 raw array is overwritten in place to spare a copy of a large
         log; the channel must not be used afterwards.
         """
@@ -202,10 +202,6 @@ class Run:
     attrs: dict[str, Any] = field(default_factory=dict)
     tracks: dict[str, np.ndarray] = field(default_factory=dict)
 
-    def add_flag(self, code: str) -> None:
-        if code not in self.flags:
-            self.flags.append(code)
-
     def channels_of_kind(self, kind: str) -> list[Channel]:
         """Channels of one sensor kind, in manifest order."""
         return [c for c in self.channels.values() if c.kind == kind]
@@ -243,11 +239,3 @@ class Run:
                 meta=dict(spec.get("meta", {})),
             )
         return cls(run_id=run_id, channels=built, manifest=manifest or {}, flags=list(flags or []))
-
-
-def relative_name(path: Path, root: Path) -> str:
-    """``path`` relative to ``root`` for messages, or the path itself if outside it."""
-    try:
-        return str(path.relative_to(root))
-    except ValueError:
-        return str(path)

@@ -67,11 +67,6 @@ class RunSummary:
         return [(s.name, o) for s in self.stages for o in s.failed]
 
     @property
-    def report_failed(self) -> bool:
-        """Whether the report build failed."""
-        return any(s.name == "report" and s.status == "failed" for s in self.stages)
-
-    @property
     def wrote(self) -> bool:
         """Whether any stage changed anything in OUT."""
         return any(s.wrote for s in self.stages)

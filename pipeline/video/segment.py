@@ -76,9 +76,6 @@ class BedGrid:
         rect = cv2.remap(frame, *self._fixed_maps, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         return rect.astype(np.float32, copy=False)
 
-    def column_index(self, x: float) -> int:
-        return int(np.clip(np.round((x - self.x_m[0]) / self.step_m), 0, len(self.x_m) - 1))
-
 
 class BackgroundModel:
     """Median background and robust per-cell noise from frames showing no flow.
