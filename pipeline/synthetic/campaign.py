@@ -596,7 +596,22 @@ def raw_values(plan: RunPlan, sensor: SensorPlan, seed: int, noise_scale: float)
 
 def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise_scale: float = 1.0) -> dict[str, Any]:
     """The truth.json entry of a run, computed from the continuous noise-free model (with the
-    ``video`` entry when the run has a video written)."""
+    ``video`` entry when the run has a video written): the reduced quantities, then each
+    model's rule and parameters, then the sensors' noise, the logs and the trigger."""
+    return {
+        **_quantities_truth(plan),
+        **_front_truth(plan),
+        **_depth_truth(plan),
+        **_face_truth(plan),
+        **_load_truth(plan),
+        **_sensors_truth(plan, noise_scale),
+        **({"video": video_truth_entry(plan, video_noise_scale)} if video and plan.video is not None else {}),
+    }
+
+
+def _quantities_truth(plan: RunPlan) -> dict[str, Any]:
+    """What the reduction measures, from the noise-free model: v, h, rho, Fr, the peaks, the
+    coefficients, runup, h1, the static load, and when each maximum occurs."""
     rho, v = plan.density_kg_m3, plan.velocity_m_s
     load, face, depth = plan.load, plan.face, plan.depth
     t_a = plan.front.arrival_time_s
@@ -632,6 +647,13 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
         "peak_times_s": {"p_peak": t_p, "f_peak": t_f, "runup": t_a + face.runup_time_s, "depth": depth.peak_time_s},
         "gate_time_utc": plan.gate_time.strftime("%Y-%m-%dT%H:%M:%SZ"),
         "design": {"alpha1": plan.alpha1_design, "alpha2": plan.alpha2_design},
+    }
+
+
+def _front_truth(plan: RunPlan) -> dict[str, Any]:
+    """The front's motion: its rule and parameters."""
+    t_a = plan.front.arrival_time_s
+    return {
         "front": {
             "rule": "x_f(t) = u0 t - d t^2/2 for 0 <= t <= t_a (x from the gate), x_b after; v = u0 - d t_a",
             "barrier_x_m": plan.front.barrier_x_m,
@@ -639,6 +661,13 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
             "deceleration_m_s2": plan.front.deceleration_m_s2,
             "arrival_time_s": t_a,
         },
+    }
+
+
+def _depth_truth(plan: RunPlan) -> dict[str, Any]:
+    """The depth at the station: the surge, the reflected shock (eq. 5) and the drain."""
+    depth = plan.depth
+    return {
         "depth_history": {
             "rule": "h = h_max (xi e^(1-xi))^q, xi = (t - t_s)/tau, until the shock; smoothstep to h1 "
                     "over shock_rise_s; smoothstep down to residual_depth_m from drain_start_s",
@@ -659,6 +688,13 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
             "drain_start_s": depth.drain_start_s,
             "drain_time_s": depth.drain_time_s,
         },
+    }
+
+
+def _face_truth(plan: RunPlan) -> dict[str, Any]:
+    """The material height at the barrier face: the runup and the settling."""
+    face = plan.face
+    return {
         "face_height": {
             "rule": "eta = R (1 - (1 - u/T_R)^m) for 0 <= u = t - t_a <= T_R, then "
                     "eta_s + (R - eta_s) exp(-((u - T_R)/T_s)^2)",
@@ -668,6 +704,13 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
             "deposit_m": face.deposit_m,
             "settle_time_s": face.settle_time_s,
         },
+    }
+
+
+def _load_truth(plan: RunPlan) -> dict[str, Any]:
+    """The load on the face: the pressure profile, the frontal spike, the dynamic and the static load."""
+    load = plan.load
+    return {
         "pressure_profile": sg.PRESSURE_PROFILE_RULE,
         "face_load": {
             "rule": "p0 = A_s (x e^(1-x))^2 with x = u/tau_s, + A_d y e^(1-y) with y = u/T_d, + k_s eta",
@@ -694,6 +737,12 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
             "dissipation_start_s": plan.pore.dissipation_start_s,
             "dissipation_time_s": plan.pore.dissipation_time_s,
         },
+    }
+
+
+def _sensors_truth(plan: RunPlan, noise_scale: float) -> dict[str, Any]:
+    """The basal stresses, pore pressure, the sensors' noise and drift, the logs and the trigger."""
+    return {
         "noise_std": {s.name: s.noise_si * noise_scale for s in plan.sensors},
         "baseline_drift": {s.name: s.drift_si for s in plan.sensors},
         "logs": {
@@ -708,7 +757,6 @@ def run_truth(plan: RunPlan, noise_scale: float, video: bool = True, video_noise
             "fall_s": plan.trigger_pulse_s,
             "level_v": {log.name: log.trigger_level_v for log in plan.logs},
         },
-        **({"video": video_truth_entry(plan, video_noise_scale)} if video and plan.video is not None else {}),
     }
 
 
