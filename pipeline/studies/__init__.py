@@ -6,7 +6,8 @@
 * :mod:`~pipeline.studies.measure`: the station recorder (a ``dem.simulate`` monitor) and the
   rules that turn its series into h0, u0, h1, face runup, shock speed and F'_peak;
 * :mod:`~pipeline.studies.sweep`: the (Fr, B) runup sweep, the fit of alpha_u of eq. 5 on it and
-  the map of where the model stays within 15.6 % of the DEM; ``OUT/dem_sweep.csv``;
+  the map of where the model stays within the reference paper's deviation
+  (:data:`pipeline.paper.DEVIATION`) of the DEM; ``OUT/dem_sweep.csv``;
 * :mod:`~pipeline.studies.convergence`: error against wall time over time steps and particle
   scales (work-precision); ``OUT/dem_work_precision.csv``.
 

@@ -46,13 +46,13 @@ from pipeline.physics import G_M_S2
 #: Frontal dynamic pressure coefficient by solid fraction. Paper section 3.2: alpha1 does not
 #: depend on b/Dmax and is larger for the inertial Cs = 0.4 flows than for the frictional 0.6.
 ALPHA1_BY_CS = {0.4: 2.0, 0.6: 1.25}
-#: Peak dynamic pressure coefficient for b/Dmax <= 1.8 (and check dams), by solid fraction.
+#: Peak dynamic pressure coefficient for b/Dmax <= BAND_LOW_MAX (and check dams), by solid fraction.
 #: (Cs = 0.6: 1.25 and 3.4 rather than 1.2 and 3.5: with the linear face profile the runup
 #: must reach ~2.5 alpha2/alpha1 flow depths for the frontal spike to stay the lowest sensor's
 #: maximum, and the ratio 2.7 keeps that runup under the 0.30 m barrier crest.)
 ALPHA2_FLAT_BY_CS = {0.4: 4.5, 0.6: 3.4}
-#: Relative drop of alpha2 between b/Dmax = 1.8 and 3.6. Paper section 3.3: ~23 % for Cs = 0.4,
-#: 30-40 % for Cs = 0.6 (the middle, 35 %, is used).
+#: Relative drop of alpha2 between b/Dmax = BAND_LOW_MAX and BAND_HIGH_MIN, within the paper's
+#: range (pipeline.paper.ALPHA2_DROP, section 3.3; for Cs = 0.6 its middle).
 ALPHA2_DROP_BY_CS = {0.4: 0.23, 0.6: 0.35}
 
 
@@ -82,8 +82,9 @@ def alpha1_design(solid_fraction: float) -> float:
 def alpha2_design(solid_fraction: float, b_over_dmax: float) -> float:
     """Design coefficient alpha2 = F'_peak/(rho v^2 h) (paper Fig. 3(b), section 3.3).
 
-    Flat for b/Dmax <= 1.8 (slits too narrow to pass material: a check dam, b/Dmax = 0, is in
-    this band), a linear drop of 23 % (Cs 0.4) or 35 % (Cs 0.6) between 1.8 and 3.6, flat beyond.
+    Flat for b/Dmax <= :data:`pipeline.paper.BAND_LOW_MAX` (slits too narrow to pass material: a
+    check dam, b/Dmax = 0, is in this band), a linear drop of :data:`ALPHA2_DROP_BY_CS` up to
+    :data:`pipeline.paper.BAND_HIGH_MIN`, flat beyond.
 
     Parameters
     ----------
