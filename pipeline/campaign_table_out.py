@@ -69,7 +69,6 @@ def header_of(path: str) -> str:
 
 def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     """The table of a campaign's runs; file paths relative to ``table_dir``."""
-    from pipeline.ingest.campaign import campaign_runs
     from pipeline.manifest import (
         json_values,
         load_campaign_defaults,
@@ -77,6 +76,7 @@ def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
         load_toml,
         merge_defaults,
     )
+    from pipeline.stages import campaign_runs
 
     campaign_dir = Path(campaign_dir)
     defaults = load_campaign_defaults(campaign_dir)

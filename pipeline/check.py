@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from pipeline.errors import InputError, internal_error, isolated
-from pipeline.ingest.campaign import campaign_runs
 from pipeline.ingest.log_spec import LogHeader, LogSpec
 from pipeline.ingest.registry import read_log_header
 from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifest
+from pipeline.stages import campaign_runs
 
 #: sensors on the barrier face, whose heights make the pressure profile (as reduce takes them)
 BARRIER_KINDS = ("barrier_pressure", "barrier_force")

@@ -1,6 +1,7 @@
 """Progress output: a bar on a terminal, plain log lines otherwise (scheduled runs, pipes).
 
-:class:`Progress` counts a stage's runs; :class:`RunProgress` follows one DEM replicate in
+:class:`Progress` counts a stage's runs; :class:`StepProgress` names the steps of a stage not
+counted in advance (the report build); :class:`RunProgress` follows one DEM replicate in
 simulated seconds (``pipeline dem``, ``pipeline run --dem``).
 """
 from __future__ import annotations
@@ -41,6 +42,41 @@ class Progress:
             print(message, file=self.stream, flush=True)
 
     def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+class StepProgress:
+    """Report the steps of ``stage`` as they start.
+
+    Parameters
+    ----------
+    stage : str
+    stream : file, optional
+        Default: standard error.
+    """
+
+    def __init__(self, stage: str, stream: TextIO | None = None):
+        self.stage = stage
+        self.stream = stream or sys.stderr
+        self.count = 0
+        self._bar = None
+        if self.stream.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(desc=stage, unit="step", file=self.stream, leave=False)
+
+    def line(self, text: str) -> None:
+        """A step starts (or a note about the stage)."""
+        self.count += 1
+        if self._bar is not None:
+            self._bar.set_postfix_str(text[:60], refresh=False)
+            self._bar.update(1)
+        else:
+            print(f"{self.stage}: {text}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        """End the bar (nothing to do for plain lines)."""
         if self._bar is not None:
             self._bar.close()
 

@@ -138,8 +138,8 @@ def add_replicate_parser(subparsers, prog: str = "pipeline dem") -> argparse.Arg
 def cmd_dem(args) -> int:
     """Handler of ``pipeline dem [run] OUT`` (returns the exit code)."""
     from pipeline.progress import Progress, RunProgress
-    from pipeline.reduce.stage import run_files
     from pipeline.replicate.stage import dem_campaign
+    from pipeline.stages import run_files
 
     paths = run_files(args.out)
     if not paths:

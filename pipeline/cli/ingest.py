@@ -32,8 +32,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def cmd_ingest(args) -> int:
     """Handler of ``pipeline ingest`` (returns the exit code)."""
-    from pipeline.ingest.campaign import campaign_runs, ingest_campaign
+    from pipeline.ingest.campaign import ingest_campaign
     from pipeline.progress import Progress
+    from pipeline.stages import campaign_runs
 
     runs = campaign_runs(args.campaign, exclude=args.out)  # a usage error when it is no campaign
     total = len(args.runs) if args.runs else len(runs)

@@ -51,7 +51,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 def cmd_reduce(args) -> int:
     """Handler of ``pipeline reduce`` (returns the exit code)."""
     from pipeline.progress import Progress
-    from pipeline.reduce.stage import reduce_campaign, run_files
+    from pipeline.reduce.stage import reduce_campaign
+    from pipeline.stages import run_files
 
     paths = run_files(args.out)
     if not paths:

@@ -13,19 +13,19 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline import __version__
 from pipeline.calibrations import fingerprint_view
-from pipeline.errors import InputError, UsageError, isolated, os_error_text
+from pipeline.errors import InputError, isolated
 from pipeline.ingest.calibrate import calibrate_logs
 from pipeline.ingest.log_spec import LogSpec
 from pipeline.ingest.registry import read_log
 from pipeline.manifest import Manifest, load_campaign_defaults, load_run_manifest
 from pipeline.run import RawLog, Run, Source
+from pipeline.stages import RunOutcome, campaign_runs
 from pipeline.store import (
     check_writable,
     read_fingerprint,
@@ -40,56 +40,6 @@ from pipeline.video.native import reader_of, video_files
 INGEST_OPTIONS_VERSION = 3
 #: the name of a run's video among its sources
 VIDEO_SOURCE = "video"
-
-
-@dataclass
-class RunOutcome:
-    """What happened to one run in a stage."""
-
-    run_id: str
-    status: str  # "done", "skipped" (unchanged inputs), "partial" (sensors only) or "failed"
-    message: str = ""
-    seconds: float = 0.0
-
-    @property
-    def failed(self) -> bool:
-        """Whether the run needs attention (exit code 1): failed, or its video could not be used."""
-        return self.status in ("failed", "partial")
-
-
-def discover_runs(campaign_dir: Path, exclude: Path | None = None) -> Iterator[Path]:
-    """Run folders of a campaign, sorted: every sub-folder not hidden or starting with '_'.
-
-    A folder without run.toml is still yielded, so that it is reported as a failed run instead
-    of being silently ignored. ``exclude`` (an OUT folder inside the campaign) is skipped.
-    """
-    exclude = exclude.resolve() if exclude else None
-    for path in sorted(p for p in campaign_dir.iterdir() if p.is_dir()):
-        if path.name.startswith((".", "_")) or (exclude and path.resolve() == exclude):
-            continue
-        yield path
-
-
-def campaign_runs(campaign_dir: Path, exclude: Path | None = None) -> list[Path]:
-    """The run folders of a campaign (:func:`discover_runs`), checked to be a campaign at all.
-
-    Raises
-    ------
-    UsageError
-        The folder is a run folder (run.toml at its top), holds no run folder, or cannot be read.
-    """
-    campaign_dir = Path(campaign_dir)
-    if (campaign_dir / "run.toml").is_file():
-        raise UsageError(f"{campaign_dir} is a run folder (it has run.toml at its top), not a campaign: "
-                         f"give the campaign folder that holds the run folders, such as {campaign_dir.resolve().parent}")
-    try:
-        folders = list(discover_runs(campaign_dir, exclude=exclude))
-    except OSError as exc:
-        raise UsageError(f"cannot read the campaign folder ({os_error_text(exc)})") from None
-    if not folders:
-        raise UsageError(f"{campaign_dir} holds no run folders: a campaign is a folder with one sub-folder "
-                         "per run, each holding its run.toml (and, optionally, campaign.toml at the top)")
-    return folders
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:

@@ -168,7 +168,7 @@ def read_reduced(path: Path) -> dict[str, Any] | None:
     return attrs
 
 
-def reduced_fingerprint(path: Path) -> str | None:
+def stored_reduce_fingerprint(path: Path) -> str | None:
     """The stored reduce fingerprint of a run file, or None."""
     return stored_fingerprint(path, REDUCED_GROUP, "reduce_fingerprint")
 

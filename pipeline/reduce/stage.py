@@ -29,20 +29,20 @@ import pandas as pd
 
 from pipeline import __version__
 from pipeline.errors import isolated
-from pipeline.ingest.campaign import RunOutcome
 from pipeline.reduce import campaign_view
 from pipeline.reduce.flow import barrier_geometry
 from pipeline.reduce.reduction import ReducedRun, reduce_options, reduce_run
 from pipeline.reduce.results import (
     csv_text,
     read_reduced,
-    reduced_fingerprint,
     results_row,
     results_table,
+    stored_reduce_fingerprint,
     write_parquet,
     write_reduced,
     write_text_if_changed,
 )
+from pipeline.stages import RunOutcome, run_files
 from pipeline.store import check_writable, read_run, read_run_header, remove_stale_temporaries
 
 #: Bump when the reduction's rules change, so every run is redone.
@@ -61,15 +61,7 @@ class ReduceReport:
     view_lines: list[str] = field(default_factory=list)
 
 
-def run_files(out_dir: Path) -> list[Path]:
-    """The run files of an output folder, sorted (hidden temporaries excluded)."""
-    runs = Path(out_dir) / "runs"
-    if not runs.is_dir():
-        return []
-    return sorted(p for p in runs.glob("*.h5") if not p.name.startswith("."))
-
-
-def reduce_fingerprint(input_fingerprint: str | None, manifest: dict[str, Any]) -> str:
+def current_reduce_fingerprint(input_fingerprint: str | None, manifest: dict[str, Any]) -> str:
     """The fingerprint a run's ``/reduced`` must hold to be current (module docstring)."""
     text = json.dumps({
         "input_fingerprint": input_fingerprint,
@@ -100,8 +92,8 @@ def reduce_one(path: Path, *, force: bool = False) -> RunOutcome:
         input_fingerprint, manifest, _, _ = read_run_header(path)
     except (OSError, ValueError) as exc:
         return RunOutcome(run_id, "failed", f"{path}: cannot read the run file ({exc}); ingest the run again")
-    fingerprint = reduce_fingerprint(input_fingerprint, manifest)
-    if not force and reduced_fingerprint(path) == fingerprint:
+    fingerprint = current_reduce_fingerprint(input_fingerprint, manifest)
+    if not force and stored_reduce_fingerprint(path) == fingerprint:
         return RunOutcome(run_id, "skipped", "unchanged inputs")
 
     def reduce_and_write() -> ReducedRun:
@@ -143,7 +135,7 @@ def collect_results(out_dir: Path, failed: set[str] = frozenset()) -> pd.DataFra
         if reduced is None:
             rows.append(results_row(_identity_row(path, manifest, flags), ["not_reduced", *extra]))
             continue
-        if reduced.get("reduce_fingerprint") != reduce_fingerprint(input_fingerprint, manifest):
+        if reduced.get("reduce_fingerprint") != current_reduce_fingerprint(input_fingerprint, manifest):
             extra.append("reduced_stale")
         rows.append(results_row(reduced, extra))
     return results_table(rows)

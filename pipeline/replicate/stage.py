@@ -40,7 +40,6 @@ import pandas as pd
 
 from pipeline import __version__
 from pipeline.errors import InputError, internal_error, isolated
-from pipeline.ingest.campaign import RunOutcome
 from pipeline.paper import DEVIATION_PERCENT
 from pipeline.reduce.results import (
     RESULTS_COLUMNS,
@@ -50,11 +49,12 @@ from pipeline.reduce.results import (
     results_table,
     write_text_if_changed,
 )
-from pipeline.reduce.stage import collect_results, run_files
+from pipeline.reduce.stage import collect_results
 from pipeline.replicate import inflow, verdict
 from pipeline.replicate.config import FIELDS, DemConfig, dem_config
 from pipeline.replicate.replica import ReplicateError, reduce_replicate, replicate, replicate_task
 from pipeline.replicate.store import dem_fingerprint_of, read_dem, write_dem
+from pipeline.stages import RunOutcome, run_files
 from pipeline.store import read_run_header, read_tracks, remove_stale_temporaries
 
 #: Bump when the replicate's rules change, so every run is redone.

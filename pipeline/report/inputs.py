@@ -179,7 +179,7 @@ def load_inputs(out_dir: Path, campaign_dir: Path | None = None) -> CampaignInpu
         campaign_dir = inputs.campaign_dir = recorded_campaign(inputs.runs)
     known = {r.run_id for r in inputs.runs}
     if campaign_dir is not None:
-        from pipeline.ingest.campaign import discover_runs
+        from pipeline.stages import discover_runs
 
         if Path(campaign_dir).is_dir():
             for folder in discover_runs(Path(campaign_dir), exclude=out_dir):

@@ -8,7 +8,6 @@ Modules:
 - :mod:`~pipeline.scheduled.lock`: the lock on OUT (flock; stale locks taken over).
 - :mod:`~pipeline.scheduled.logs`: ``OUT/logs/pipeline-run-YYYY-MM-DD.log``, append-only.
 - :mod:`~pipeline.scheduled.state`: when the report is out of date.
-- :mod:`~pipeline.scheduled.steps`: progress of the report's steps.
 
 See ``docs/scheduled.md`` for systemd and cron set-ups.
 """

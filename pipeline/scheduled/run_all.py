@@ -21,8 +21,7 @@ from pathlib import Path
 
 from pipeline import __version__
 from pipeline.errors import INTERRUPTED
-from pipeline.ingest.campaign import campaign_runs
-from pipeline.progress import Progress
+from pipeline.progress import Progress, StepProgress
 from pipeline.scheduled.lock import Holder, LockHeld, RunLock
 from pipeline.scheduled.logs import LOG_DIR, RunLog, active, invocation_id
 from pipeline.scheduled.stages import (
@@ -35,7 +34,7 @@ from pipeline.scheduled.stages import (
     run_per_run_stage,
     run_report,
 )
-from pipeline.scheduled.steps import StepProgress
+from pipeline.stages import campaign_runs
 from pipeline.store import check_writable, remove_stale_temporaries
 
 EXIT_OK, EXIT_RUN_FAILED = 0, 1

@@ -13,10 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.errors import isolated
-from pipeline.ingest.campaign import RunOutcome, campaign_runs, ingest_campaign
-from pipeline.reduce.stage import reduce_campaign, run_files
+from pipeline.ingest.campaign import ingest_campaign
+from pipeline.reduce.stage import reduce_campaign
 from pipeline.scheduled.logs import RunLog
 from pipeline.scheduled.state import report_fingerprint, report_is_current, write_state
+from pipeline.stages import RunOutcome, campaign_runs, run_files
 
 #: ``progress(stage, total)`` -> an object with ``line(text)`` and ``close()``.
 ProgressFactory = Callable[[str, int], object]

@@ -5,8 +5,8 @@ import subprocess
 import sys
 from datetime import UTC, datetime
 
-from pipeline.ingest.campaign import RunOutcome
 from pipeline.scheduled.logs import RunLog, log_files, log_path
+from pipeline.stages import RunOutcome
 
 
 def test_lines_are_tab_separated_and_timestamped(tmp_path):

@@ -9,10 +9,9 @@ from scheduled.support import RUNS, check_outputs, log_text
 
 from pipeline import cli
 from pipeline.cli import run as cli_run
-from pipeline.ingest.campaign import RunOutcome
-from pipeline.reduce.stage import run_files
 from pipeline.scheduled import LockHeld, RunLock, Stage, run_campaign
 from pipeline.scheduled.state import report_fingerprint, report_is_current
+from pipeline.stages import RunOutcome, run_files
 
 
 def _mtimes(out):
