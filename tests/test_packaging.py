@@ -25,6 +25,9 @@ def test_wheel_ships_the_schemas_and_they_load_from_it(tmp_path):
     assert "raw_schema/flume-campaign-1.schema.json" in names
     assert "reports/page.html" in names and "reports/style.css" in names
     assert any(n.endswith("entry_points.txt") for n in names)
+    assert {"pipeline/cli/__init__.py", "pipeline/cli/__main__.py", "pipeline/cli/common.py"} <= set(names)
+    (entry_points,) = (n for n in names if n.endswith("entry_points.txt"))
+    assert "pipeline = pipeline.cli:main" in zipfile.ZipFile(wheel).read(entry_points).decode()
     # load the schema from the unpacked wheel alone (-S: no site-packages, no editable install)
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)

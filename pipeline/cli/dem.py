@@ -99,7 +99,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="DEM replicate of each run -> /dem in each .h5, OUT/dem_results.csv, OUT/comparison.csv",
         usage="%(prog)s [run] OUT [--runs RUN_ID ...] [--scale S] [--force]\n"
         "                    [--workers N | --scheduler ADDR]\n"
-        "       %(prog)s {sweep,convergence,slits} --out DIR ...",
+        f"       %(prog)s {{{','.join(STUDY_COMMANDS)}}} --out DIR ...",
         description=REPLICATE_DESCRIPTION,
         epilog=REPLICATE_EPILOG,
         default_subcommand=REPLICATE_COMMAND,
