@@ -24,8 +24,10 @@ def temporary_for(target: Path) -> Path:
 
 @contextlib.contextmanager
 def replacing(target: Path) -> Iterator[Path]:
-    """Yield a temporary path to write; on success it replaces ``target``, on error it is removed."""
+    """Yield a temporary path to write (the target's folder made if needed); on success it
+    replaces ``target``, on error it is removed."""
     target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_for(target)
     try:
         yield tmp

@@ -15,11 +15,11 @@ import io
 import json
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pipeline.atomic import replacing
 from pipeline.campaign_table import FRIENDLY, NAMED, split_path
 from pipeline.campaign_table_runs import NO_VIDEO
 from pipeline.errors import InputError, UsageError
@@ -183,20 +183,16 @@ def write_table(table: CampaignTable, path: Path) -> None:
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".xlsx"):
         raise UsageError(f"{path}: a table is written as .csv or .xlsx")
+    if not path.parent.is_dir():
+        raise UsageError(f"{path}: cannot be written (no folder {path.parent})")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+        with replacing(path) as tmp:
+            if suffix == ".csv":
+                tmp.write_text(table_csv(table), encoding="utf-8")
+            else:
+                _write_xlsx(table, tmp)
     except OSError as exc:
         raise UsageError(f"{path}: cannot be written ({exc.strerror or exc})") from None
-    os.close(fd)
-    try:
-        if suffix == ".csv":
-            Path(tmp).write_text(table_csv(table), encoding="utf-8")
-        else:
-            _write_xlsx(table, Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _write_xlsx(table: CampaignTable, path: Path) -> None:

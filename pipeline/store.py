@@ -20,7 +20,7 @@ Layout (format ``flume-run-h5/1``; plain h5py, no pickles; JSON text for nested 
     /reduced, /dem         added by later stages
 
 Writing goes to a hidden temporary file in the same folder, which is then renamed over the
-target (:func:`os.replace` is atomic on POSIX): a crash or kill never leaves a half-written
+target (:func:`pipeline.atomic.replacing`; :func:`os.replace` is atomic on POSIX): a crash or kill never leaves a half-written
 ``.h5`` where readers look, and an earlier good file stays until the new one is complete.
 There is deliberately no fsync: every output is derived from raw files that are never
 written, and a file damaged by a power cut fails to open (HDF5 keeps its metadata at the end),
@@ -41,11 +41,12 @@ import h5py
 import numpy as np
 
 from pipeline import __version__
+from pipeline.atomic import TMP_MARK, replacing
 from pipeline.errors import UsageError, os_error_text
 from pipeline.run import Channel, Run, Source
 
 FORMAT = "flume-run-h5/1"
-_TMP_MARK = ".tmp-"
+_TMP_MARK = TMP_MARK  # what pipeline.atomic names its temporaries with
 _SCALAR_META = ("height_m", "area_m2", "x_m", "gain", "offset", "log", "source_channel",
                 "manifest_unit", "serial")
 
@@ -62,22 +63,18 @@ def atomic_h5(target: Path, mode: str = "w") -> Iterator[h5py.File]:
     that add a group to a run's file without risking the rest of it).
     """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}{_TMP_MARK}{os.getpid()}")
     try:
-        if mode == "a":
-            with open(target, "rb") as src, open(tmp, "wb") as dst:
-                while chunk := src.read(1 << 24):
-                    dst.write(chunk)
-        with h5py.File(tmp, "a" if mode == "a" else "w") as h5:
-            yield h5
-        os.replace(tmp, target)
+        with replacing(target) as tmp:
+            if mode == "a":
+                with open(target, "rb") as src, open(tmp, "wb") as dst:
+                    while chunk := src.read(1 << 24):
+                        dst.write(chunk)
+            with h5py.File(tmp, "a" if mode == "a" else "w") as h5:
+                yield h5
     except OSError as exc:
         if exc.filename is None:  # HDF5's errors (a full disk, ...) do not name the file in OSError's way
             raise OSError(exc.errno, f"cannot write the run file ({exc})", str(target)) from exc
         raise
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def check_writable(out_dir: Path, folders: tuple[str, ...] = ()) -> None:

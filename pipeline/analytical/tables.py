@@ -85,7 +85,6 @@ dem_agreements                "agreeing/compared" quantities of the run
 from __future__ import annotations
 
 import itertools
-import os
 from pathlib import Path
 
 import numpy as np
@@ -93,6 +92,7 @@ import pandas as pd
 
 from pipeline.analytical.comparison_models import energy_runup, jump_runup, load_model_alpha2
 from pipeline.analytical.momentum import momentum_runup_froude_limit, solve_momentum
+from pipeline.atomic import replacing
 
 __all__ = [
     "COMPARISON_COLUMNS",
@@ -364,11 +364,6 @@ def write_comparison_csv(table: pd.DataFrame, path: Path) -> Path:
     Floats are written with 10 significant digits; NaN as an empty field.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
+    with replacing(path) as tmp:
         table.to_csv(tmp, index=False, na_rep="", float_format="%.10g")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path

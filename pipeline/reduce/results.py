@@ -23,7 +23,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import __version__
+from pipeline.atomic import replacing, write_text
 from pipeline.reduce import impact
 from pipeline.reduce import signal as sig
 from pipeline.reduce.impact import RULE_NAMES
@@ -231,12 +231,7 @@ def write_text_if_changed(path: Path, text: str) -> bool:
             return False
     except (OSError, UnicodeDecodeError):
         pass
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8", newline="")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text(path, text)  # bytes as given: no newline translation
     return True
 
 
@@ -246,11 +241,6 @@ def write_parquet(path: Path, table: pd.DataFrame) -> bool:
         import pyarrow  # noqa: F401
     except ImportError:
         return False
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
+    with replacing(Path(path)) as tmp:
         table.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return True

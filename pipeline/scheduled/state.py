@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.atomic import write_text
 
 STATE_NAME = ".pipeline-run-state.json"
 #: Tables in OUT that the report reads.
@@ -64,13 +64,7 @@ def read_state(out_dir: Path) -> dict:
 
 def write_state(out_dir: Path, state: dict) -> None:
     """Record the state atomically (temporary file + rename)."""
-    path = Path(out_dir) / STATE_NAME
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(json.dumps(state, sort_keys=True, indent=1) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text(Path(out_dir) / STATE_NAME, json.dumps(state, sort_keys=True, indent=1) + "\n")
 
 
 def report_is_current(out_dir: Path, fingerprint: str) -> bool:

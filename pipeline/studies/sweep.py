@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.atomic import write_text
 from pipeline.paper import DEVIATION as PAPER_DEVIATION
 from pipeline.paper import DEVIATION_PERCENT
 from pipeline.studies.measure import RunupMeasurement, StationRecorder, StationSeries, measure_runup
@@ -340,15 +340,7 @@ def _plain(value):
 
 def write_atomic(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` through a hidden temporary file renamed over it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return write_text(path, text)
 
 
 def write_sweep(out_dir: Path, table: pd.DataFrame, fit: SweepFit,
