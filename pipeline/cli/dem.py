@@ -44,6 +44,7 @@ from pipeline.cli.common import (
     value_list,
     whole,
 )
+from pipeline.paper import DEVIATION_PERCENT
 
 #: The subcommand ``pipeline dem OUT`` means: the replicate.
 REPLICATE_COMMAND = "run"
@@ -52,7 +53,7 @@ STUDY_COMMANDS = ("sweep", "convergence", "slits")
 #: Columns of the sweep table printed on the terminal (all of them are in dem_sweep.csv).
 SWEEP_PRINTED = ("froude_set", "B", "n_spheres", "froude", "shock_depth_ratio", "face_runup_ratio",
                  "density_ratio", "h1_drift", "shock_speed_m_s", "shock_speed_mass_m_s",
-                 "H_model", "deviation", "within_15_6", "wall_time_s", "flags")
+                 "H_model", "deviation", "within_" + DEVIATION_PERCENT.replace(".", "_"), "wall_time_s", "flags")
 WORK_PRECISION_PRINTED = ("grain_scale", "n_spheres", "dt_fraction", "dt_s", "run_time_s",
                           "f_peak_n_per_m", "runup_m", "front_velocity_m_s", "error_f_peak",
                           "error_runup", "error_front_velocity")
@@ -63,7 +64,7 @@ REPLICATE_DESCRIPTION = (
         "without video its [reduce] v and h) through an inlet just upstream of the depth station, at "
         "the real grain size, against the run's check-dam plate or slit-dam posts; record virtual "
         "sensors matching the lab's, reduce each replicate by the experiment's rules, check that its "
-        "v and h are the measured ones (5 %%, 10 %%) and set its P_peak, F'_peak, alpha1, alpha2, runup "
+        "v and h are the measured ones (5 %, 10 %) and set its P_peak, F'_peak, alpha1, alpha2, runup "
         "and static load against the experiment with a verdict each, over [dem] replicas (3) for the "
         "spread. Stored as /dem in the run file; OUT/dem_results.csv lists the replicates, "
         "OUT/comparison.csv sets experiment, DEM and the analytical models side by side. The [dem] "
@@ -255,7 +256,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
         "assumptions) for every combination of --froude and --B; measure h0 and u0 at the approach "
         "station before the shock arrives, h1 on the plateau behind the shock at the shock station, "
         "and the face runup; fit alpha_u of eq. 5 on the DEM h1/h0 and say where eq. 5 stays within "
-        "15.6 % of the DEM (the reference paper's bound), where not, and where it has no shock. "
+        f"{DEVIATION_PERCENT} % of the DEM (the reference paper's bound), where not, and where it has no shock. "
         "Writes DIR/dem_sweep.csv and DIR/dem_sweep_fit.json. Each option takes a value, a comma "
         "list (1,2,4) or a range start:stop:step. Definitions: docs/dem_studies.md.",
         epilog="Exit codes: 0 all cases ran, 1 some case failed in the DEM, 2 usage error.",
