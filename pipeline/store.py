@@ -313,3 +313,15 @@ def stored_fingerprint(path: Path, group: str, key: str) -> str | None:
             return None if found is None else attr_text(found.attrs.get(key))
     except OSError:
         return None
+
+
+def group_names(path: Path) -> set[str]:
+    """The top-level groups of a run file (which stages have written to it).
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    """
+    with h5py.File(path, "r") as h5:
+        return set(h5.keys())

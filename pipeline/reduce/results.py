@@ -168,6 +168,19 @@ def read_reduced(path: Path) -> dict[str, Any] | None:
     return attrs
 
 
+def read_reduced_series(path: Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The ``/reduced`` datasets ``names`` that a run file holds (empty when not reduced).
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    """
+    with h5py.File(path, "r") as h5:
+        group = h5.get(REDUCED_GROUP)
+        return {} if group is None else {name: group[name][()] for name in names if name in group}
+
+
 def stored_reduce_fingerprint(path: Path) -> str | None:
     """The stored reduce fingerprint of a run file, or None."""
     return stored_fingerprint(path, REDUCED_GROUP, "reduce_fingerprint")

@@ -14,13 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 import pandas as pd
 
-from pipeline.reduce.results import read_reduced
+from pipeline.reduce.results import read_reduced, read_reduced_series
+from pipeline.replicate.store import DEM_GROUP
 from pipeline.run import Run
-from pipeline.store import read_run
+from pipeline.store import group_names, read_run
 
 RESULTS_CSV = "results.csv"
 FIG3_CSV = "fig3_alpha_vs_b_dmax.csv"
@@ -94,23 +94,14 @@ def sha256_of(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def read_reduced_group(path: Path) -> tuple[dict[str, Any] | None, dict[str, np.ndarray], bool]:
-    """``/reduced`` attributes (read as the reduction writes them), its plotted series and
-    whether ``/dem`` exists, of a run file."""
-    with h5py.File(path, "r") as h5:
-        has_dem = "dem" in h5
-        group = h5.get("reduced")
-        series = {} if group is None else {name: group[name][()] for name in REDUCED_SERIES if name in group}
-        reduced = group is not None
-    return (read_reduced(path) if reduced else None), series, has_dem
-
-
 def load_run(path: Path) -> RunInputs:
     """Read one run file; an unreadable one gives a :class:`RunInputs` with ``error`` set."""
     run_id = path.stem
     try:
         run = read_run(path)
-        reduced, series, has_dem = read_reduced_group(path)
+        reduced = read_reduced(path)
+        series = read_reduced_series(path, REDUCED_SERIES) if reduced is not None else {}
+        has_dem = DEM_GROUP in group_names(path)
     except (OSError, KeyError, ValueError) as exc:
         return RunInputs(run_id, path=path, error=f"cannot read {path.name} ({exc}); ingest the run again")
     return RunInputs(run.run_id or run_id, path=path, run=run, reduced=reduced, series=series, has_dem=has_dem)
