@@ -55,6 +55,32 @@ def run_path(out_dir: Path, run_id: str) -> Path:
     return Path(out_dir) / "runs" / f"{run_id}.h5"
 
 
+def json_default(value: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy values (anything else as text)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def attr_value(value: Any) -> Any:
+    """How every stage stores one value as an HDF5 attribute: text as text, a bool as 0 or 1,
+    an integer as an integer, None as NaN, a number as float64, anything else as JSON text."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool | np.bool_):
+        return int(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if value is None:
+        return float("nan")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return json.dumps(value, sort_keys=True, default=json_default)
+
+
 @contextmanager
 def atomic_h5(target: Path, mode: str = "w") -> Iterator[h5py.File]:
     """An HDF5 file that appears at ``target`` only when the block completes.

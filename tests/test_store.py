@@ -80,3 +80,45 @@ def test_stale_temporaries_of_dead_writers_are_removed(tmp_path):
     live.write_bytes(b"busy")
     assert remove_stale_temporaries(runs, alive=lambda pid: pid == os.getpid()) == [dead]
     assert not dead.exists() and live.exists()
+
+
+def test_every_group_round_trips(tmp_path):
+    """The groups of docs/run_file.md that ingest and reduce write, written and read back:
+    the root attributes, channels (uniform and irregular), sources, tracks with their
+    measurements, and /reduced with values of every kind through the one attribute codec."""
+    from pipeline.reduce.reduction import ReducedRun
+    from pipeline.reduce.results import read_reduced, read_reduced_series, write_reduced
+    from pipeline.store import attr_value, group_names, read_run_header
+
+    run = _run()
+    run.attrs["video"] = {"measurements": {"velocity_m_s": 2.5}, "flags": ["clock_unsynced"]}
+    run.attrs["campaign_dir"] = "/lab/campaign"
+    run.tracks = {"t_s": np.array([0.0, 0.01, 0.02]), "front_x_m": np.array([1.0, 1.1, np.nan])}
+    path = write_run(run, tmp_path)
+    back = read_run(path)
+    assert back.attrs["video"] == run.attrs["video"] and back.attrs["campaign_dir"] == "/lab/campaign"
+    assert back.tracks.keys() == run.tracks.keys()
+    assert all(np.array_equal(back.tracks[k], run.tracks[k], equal_nan=True) for k in run.tracks)
+    fingerprint, manifest, text, flags = read_run_header(path)
+    assert (fingerprint, manifest, text, flags) == ("f" * 64, run.manifest, run.manifest_text, run.flags)
+
+    reduced = ReducedRun("R1")
+    reduced.values.update(velocity_m_s=2.5, n_barrier_sensors=3, p_peak_sensor="P1", shock_depth_m=None,
+                          clock_synced=True, froude=np.float64(4.2))
+    reduced.flags.append("no_video")
+    reduced.details["barrier_sensors"] = {"P1": {"cutoff_hz": 200.0}}
+    reduced.datasets["time_s"] = np.linspace(0.0, 1.0, 11)
+    reduced.datasets["force_per_width_n_per_m"] = np.arange(11.0)
+    write_reduced(path, reduced, "r" * 64)
+    stored = read_reduced(path)
+    assert stored["velocity_m_s"] == 2.5 and stored["n_barrier_sensors"] == 3 and stored["p_peak_sensor"] == "P1"
+    assert np.isnan(stored["shock_depth_m"]) and stored["clock_synced"] == 1 and stored["froude"] == 4.2
+    assert stored["flags"] == ["no_video"] and stored["details"] == {"barrier_sensors": {"P1": {"cutoff_hz": 200.0}}}
+    assert stored["reduce_fingerprint"] == "r" * 64
+    series = read_reduced_series(path, ("time_s", "force_per_width_n_per_m", "absent"))
+    assert series.keys() == {"time_s", "force_per_width_n_per_m"}
+    assert np.array_equal(series["force_per_width_n_per_m"], np.arange(11.0))
+    assert group_names(path) == {"channels", "sources", "tracks", "reduced"}
+    assert read_run(path).channels.keys() == run.channels.keys()  # the experiment's groups kept
+    # the codec: None is NaN everywhere (not the text "null"), containers are JSON text
+    assert np.isnan(attr_value(None)) and attr_value({"b": 1, "a": [2]}) == '{"a": [2], "b": 1}'

@@ -38,7 +38,7 @@ from pipeline.reduce import signal as sig
 from pipeline.reduce.impact import RULE_NAMES
 from pipeline.reduce.reduction import BASAL_PAIR_TOLERANCE_M, ReducedRun
 from pipeline.reduce.uncertainty import DEFAULT_GAIN_REL_U
-from pipeline.store import atomic_h5, attr_text, stored_fingerprint
+from pipeline.store import atomic_h5, attr_text, attr_value, json_default, stored_fingerprint
 
 REDUCED_GROUP = "reduced"
 REDUCED_FORMAT = "flume-reduced/1"
@@ -96,19 +96,6 @@ RULES = {
 # --------------------------------------------------------------------------------------------
 
 
-def _attr_value(value: Any) -> Any:
-    if isinstance(value, str):
-        return value
-    if isinstance(value, bool | np.bool_):
-        return int(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return json.dumps(value)
-
-
 def write_reduced(path: Path, reduced: ReducedRun, fingerprint: str) -> None:
     """Replace the ``/reduced`` group of a run file, atomically (:func:`pipeline.store.atomic_h5`)."""
     with atomic_h5(path, mode="a") as h5:
@@ -116,7 +103,7 @@ def write_reduced(path: Path, reduced: ReducedRun, fingerprint: str) -> None:
             del h5[REDUCED_GROUP]
         group = h5.create_group(REDUCED_GROUP, track_order=True)
         for key, value in reduced.values.items():
-            group.attrs[key] = _attr_value(value)
+            group.attrs[key] = attr_value(value)
         group.attrs["format"] = REDUCED_FORMAT
         group.attrs["reduce_fingerprint"] = fingerprint
         group.attrs["package_version"] = __version__
@@ -138,15 +125,6 @@ def _unit_of(name: str) -> str:
         if leaf.endswith(suffix):
             return unit
     return "1"
-
-
-def json_default(value: Any) -> Any:
-    """``json.dumps(default=...)`` for numpy values (anything else as text)."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
 
 
 def read_reduced(path: Path) -> dict[str, Any] | None:

@@ -32,7 +32,6 @@ risk and a crash leaves the previous file.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -43,10 +42,9 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.reduce.reduction import ReducedRun
-from pipeline.reduce.results import json_default
 from pipeline.replicate.sensors import TRACKS
 from pipeline.run import Channel, Run
-from pipeline.store import atomic_h5, attr_text, stored_fingerprint
+from pipeline.store import atomic_h5, attr_text, attr_value, json_default, stored_fingerprint
 
 DEM_GROUP = "dem"
 DEM_FORMAT = "flume-dem/1"
@@ -60,22 +58,6 @@ _SCALAR_META = ("height_m", "x_m", "area_m2")
 
 def _dumps(value: Any) -> str:
     return json.dumps(value, sort_keys=True, default=json_default)
-
-
-def _attr(value: Any) -> Any:
-    """An attribute value: text, int, float (NaN for none), or JSON for anything else."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, bool | np.bool_):
-        return int(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if value is None:
-        return math.nan
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return _dumps(value)
 
 
 def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str,
@@ -108,7 +90,7 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         group.attrs["package_version"] = __version__
         group.attrs["dem_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
         for key in FIGURES:
-            group.attrs[key] = _attr(result[key])
+            group.attrs[key] = attr_value(result[key])
         group.attrs["flags"] = _dumps(run.flags)
         group.attrs["config"] = _dumps(result["config"])
         group.attrs["geometry"] = _dumps(result["geometry"])
@@ -153,7 +135,7 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
 
         red = group.create_group("reduced", track_order=True)
         for key, value in reduced.values.items():
-            red.attrs[key] = _attr(value)
+            red.attrs[key] = attr_value(value)
         red.attrs["flags"] = _dumps(reduced.flags)
         red.attrs["options"] = _dumps(reduced.options)
         red.attrs["details"] = _dumps(reduced.details)
