@@ -22,16 +22,22 @@ GOOD = ["I25-C06-chk", "I25-C06-b50"]
 APPROACH = {"I25-C06-chk": (1.91, 0.0325), "I25-C06-b50": (1.88, 0.0316)}
 BAD = "I20-C04-chk"
 #: Small: the real grains (Dmax 0.01 m) in a slice four grains wide (a whole slit period for the
-#: slit dam), fed for 0.15 s and run for at most 0.5 s, two replicas. The runs have no video:
-#: each replicate is fed the v and h of its run's [reduce] table.
+#: slit dam), fed for 0.15 s and run for at most 0.35 s, two replicas. The runs have no video:
+#: each replicate is fed the v and h of its run's [reduce] table. 0.35 s holds the whole fed
+#: flow's impact and the deposit's static load (every DEM value of the comparison finite, alpha2
+#: as after 0.5 s); a time step of 0.08 of the contact time keeps the largest overlap near 16 %
+#: of a radius (0.04: 14 %; the blow-up limit is 25 %) at half the steps.
 DEM_TABLE = """
 [dem]
 width_m = 0.04
 feed_s = 0.15
-duration_s = 0.5
-time_step_fraction = 0.04
+duration_s = 0.35
+time_step_fraction = 0.08
 replicas = 2
 """
+#: A replicate that costs little (one replica, 0.2 s: the flow has not reached the barrier) for
+#: the tests of the stage's bookkeeping, not of the replicate's values.
+CHEAP_DEM = dict(duration_s=0.2, replicas=1)
 
 
 def digest(path):
@@ -133,11 +139,12 @@ def test_dem_reads_back_as_written_also_through_a_task_runner(campaign, tmp_path
     camp, out, before = campaign
     copy = tmp_path / "out"
     (copy / "runs").mkdir(parents=True)
-    path = copy / "runs" / "I25-C06-b50.h5"
-    shutil.copy(out / "runs" / "I25-C06-b50.h5", path)
+    # the check dam's 4-grain slice (the slit dam's holds a whole 0.125 m slit period: 3x the grains)
+    path = copy / "runs" / "I25-C06-chk.h5"
+    shutil.copy(out / "runs" / "I25-C06-chk.h5", path)
     with h5py.File(path, "a") as h5:  # a cheap record: the flow has not reached the barrier
         manifest = json.loads(h5.attrs["manifest_json"])
-        manifest["dem"].update(duration_s=0.2, replicas=1)
+        manifest["dem"].update(CHEAP_DEM)
         h5.attrs["manifest_json"] = json.dumps(manifest)
     kept = []
 
@@ -213,6 +220,8 @@ def test_pipeline_run_with_dem_does_every_stage_then_nothing(campaign, first_dem
     camp, out, before = campaign
     small = tmp_path / "campaign"
     shutil.copytree(camp, small, ignore=shutil.ignore_patterns(BAD, "I25-C06-b50"))
+    with open(small / "I25-C06-chk" / "run.toml", "a") as f:  # the stages are the point, not the values
+        f.write("\n[dem]\n" + "".join(f"{k} = {v}\n" for k, v in CHEAP_DEM.items()))
     target = tmp_path / "out"
     assert main(["run", str(small), "--out", str(target), "--dem"]) == 0
     text = capsys.readouterr().out
