@@ -13,18 +13,8 @@ from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, existing_dir
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add ``check`` to the ``pipeline`` parser.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        What ``parser.add_subparsers(...)`` returned in :func:`pipeline.cli.build_parser`.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``check`` parser.
-    """
+    """Add ``check`` to the ``pipeline`` parser (the subparsers of
+    :func:`pipeline.cli.build_parser`); returns its parser."""
     check = subparsers.add_parser(
         "check",
         help="dry run of ingest: list every problem of each run, write nothing",

@@ -14,18 +14,8 @@ from pipeline.cli.common import EXIT_RUN_FAILED, existing_dir, summary
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add ``reduce`` to the ``pipeline`` parser.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        What ``parser.add_subparsers(...)`` returned in :func:`pipeline.cli.build_parser`.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``reduce`` parser.
-    """
+    """Add ``reduce`` to the ``pipeline`` parser (the subparsers of
+    :func:`pipeline.cli.build_parser`); returns its parser."""
     reduce = subparsers.add_parser(
         "reduce",
         help="run files -> /reduced in each .h5, OUT/results.csv",

@@ -15,18 +15,8 @@ from pipeline.cli.common import EXIT_OK, EXIT_RUN_FAILED, existing_dir, non_nega
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add ``report`` to the ``pipeline`` parser.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        What ``parser.add_subparsers(...)`` returned in :func:`pipeline.cli.build_parser`.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``report`` parser.
-    """
+    """Add ``report`` to the ``pipeline`` parser (the subparsers of
+    :func:`pipeline.cli.build_parser`); returns its parser."""
     report = subparsers.add_parser(
         "report",
         help="-> OUT/report/index.html and OUT/report/report.pdf",

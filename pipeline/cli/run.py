@@ -26,18 +26,8 @@ from pipeline.cli.common import (
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add ``run`` to the ``pipeline`` parser.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        What ``parser.add_subparsers(...)`` returned in :func:`pipeline.cli.build_parser`.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``run`` parser.
-    """
+    """Add ``run`` to the ``pipeline`` parser (the subparsers of
+    :func:`pipeline.cli.build_parser`); returns its parser."""
     run = subparsers.add_parser(
         "run",
         help="all stages, incremental (the scheduled job)",
