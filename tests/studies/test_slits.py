@@ -50,9 +50,12 @@ def test_a_dem_without_the_trends_is_judged_not_to_show_them():
 
 def test_the_study_runs_on_a_tiny_grid_and_flags_too_shallow_flows(tmp_path, capsys):
     """One group, a check dam and one slit dam, two replicas each, a flow 2.5 Dmax deep (below
-    the 3 Dmax a depth needs): the tables are written, every case flagged dem_too_shallow."""
-    code = main(["dem", "slits", "--out", str(tmp_path), "--groups", "25-0.6", "--b-over-dmax", "3.6",
-                 "--replicas", "2", "--depth-over-dmax", "2.5", "--feed", "0.06", "--duration", "0.3"])
+    the 3 Dmax a depth needs): the tables are written, every case flagged dem_too_shallow.
+    Small slices: the check dam's four grains wide, the slit dam's one period of the two-slit
+    group (0.079 m at b/Dmax 3.6; the one-slit group's is 0.118 m, 1.5x the grains)."""
+    code = main(["dem", "slits", "--out", str(tmp_path), "--groups", "20-0.4", "--b-over-dmax", "3.6",
+                 "--replicas", "2", "--depth-over-dmax", "2.5", "--feed", "0.06", "--duration", "0.3",
+                 "--width", "0.04"])
     assert code == 0
     table = pd.read_csv(tmp_path / slits.SLITS_CSV)
     assert len(table) == 4 and sorted(set(table.b_over_dmax)) == [0.0, 3.6]
