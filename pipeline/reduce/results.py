@@ -101,22 +101,40 @@ def write_reduced(path: Path, reduced: ReducedRun, fingerprint: str) -> None:
     with atomic_h5(path, mode="a") as h5:
         if REDUCED_GROUP in h5:
             del h5[REDUCED_GROUP]
-        group = h5.create_group(REDUCED_GROUP, track_order=True)
-        for key, value in reduced.values.items():
-            group.attrs[key] = attr_value(value)
-        group.attrs["format"] = REDUCED_FORMAT
+        write_reduced_group(h5.create_group(REDUCED_GROUP, track_order=True), reduced, fingerprint)
+
+
+def write_reduced_group(group, reduced: ReducedRun, fingerprint: str | None = None) -> None:
+    """Fill an empty HDF5 group with a reduction (the module docstring's layout): ``/reduced`` of
+    an experiment, or ``/dem/reduced`` of its replicate (which has no fingerprint of its own)."""
+    for key, value in reduced.values.items():
+        group.attrs[key] = attr_value(value)
+    group.attrs["format"] = REDUCED_FORMAT
+    if fingerprint is not None:
         group.attrs["reduce_fingerprint"] = fingerprint
-        group.attrs["package_version"] = __version__
-        group.attrs["reduced_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
-        group.attrs["flags"] = json.dumps(reduced.flags)
-        group.attrs["options"] = json.dumps(reduced.options, sort_keys=True, default=str)
-        group.attrs["details"] = json.dumps(reduced.details, sort_keys=True, default=json_default)
-        group.attrs["rules"] = json.dumps(RULES, sort_keys=True)
-        for name, data in reduced.datasets.items():
-            ds = group.create_dataset(name, data=data)
-            if name == "profile_rule":
-                ds.attrs["codes"] = json.dumps({str(k): v for k, v in RULE_NAMES.items()})
-            ds.attrs["unit"] = _unit_of(name)
+    group.attrs["package_version"] = __version__
+    group.attrs["reduced_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
+    group.attrs["flags"] = json.dumps(reduced.flags)
+    group.attrs["options"] = json.dumps(reduced.options, sort_keys=True, default=str)
+    group.attrs["details"] = json.dumps(reduced.details, sort_keys=True, default=json_default)
+    group.attrs["rules"] = json.dumps(RULES, sort_keys=True)
+    for name, data in reduced.datasets.items():
+        ds = group.create_dataset(name, data=data)
+        if name == "profile_rule":
+            ds.attrs["codes"] = json.dumps({str(k): v for k, v in RULE_NAMES.items()})
+        ds.attrs["unit"] = _unit_of(name)
+
+
+def reduced_attrs(group) -> dict[str, Any]:
+    """The attributes of a group written by :func:`write_reduced_group`, JSON ones parsed."""
+    attrs = {key: attr_text(value) for key, value in group.attrs.items()}
+    for key in ("flags", "options", "details", "rules"):
+        if isinstance(attrs.get(key), str):
+            try:
+                attrs[key] = json.loads(attrs[key])
+            except ValueError:
+                pass
+    return attrs
 
 
 def _unit_of(name: str) -> str:
@@ -134,16 +152,9 @@ def read_reduced(path: Path) -> dict[str, Any] | None:
         with h5py.File(path, "r") as h5:
             if REDUCED_GROUP not in h5:
                 return None
-            attrs = {key: attr_text(value) for key, value in h5[REDUCED_GROUP].attrs.items()}
+            return reduced_attrs(h5[REDUCED_GROUP])
     except (OSError, KeyError):
         return None
-    for key in ("flags", "options", "details", "rules"):
-        if isinstance(attrs.get(key), str):
-            try:
-                attrs[key] = json.loads(attrs[key])
-            except ValueError:
-                pass
-    return attrs
 
 
 def read_reduced_series(path: Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:

@@ -22,8 +22,8 @@ Layout (format ``flume-dem/1``)::
                          width: the check of F'); attrs solid_width_m, walls (JSON)
     /dem/walls           forces_n (records, walls, 3), every wall's force, order of /dem wall_names
     /dem/deposit         final_x_m (n, 3), radius_m (n,): the grains at the end
-    /dem/reduced         attrs: the results row of the replicate (as /reduced), flags, options,
-                         details (JSON); datasets as /reduced (F'(t), ...)
+    /dem/reduced         the replicate's reduction, written and read as /reduced
+                         (:func:`pipeline.reduce.results.write_reduced_group`)
 
 Writing replaces ``/dem`` as a whole through :func:`pipeline.store.atomic_h5` (``mode="a"``: a
 copy of the file with the new group, renamed over it), so the experiment's groups are never at
@@ -42,6 +42,7 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.reduce.reduction import ReducedRun
+from pipeline.reduce.results import reduced_attrs, write_reduced_group
 from pipeline.replicate.sensors import TRACKS
 from pipeline.run import Channel, Run
 from pipeline.store import atomic_h5, attr_text, attr_value, json_default, stored_fingerprint
@@ -133,14 +134,7 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         deposit.create_dataset("final_x_m", data=np.asarray(arrays["final_x_m"], dtype=float))
         deposit.create_dataset("radius_m", data=np.asarray(arrays["radius_m"], dtype=float))
 
-        red = group.create_group("reduced", track_order=True)
-        for key, value in reduced.values.items():
-            red.attrs[key] = attr_value(value)
-        red.attrs["flags"] = _dumps(reduced.flags)
-        red.attrs["options"] = _dumps(reduced.options)
-        red.attrs["details"] = _dumps(reduced.details)
-        for name, data in reduced.datasets.items():
-            red.create_dataset(name, data=data)
+        write_reduced_group(group.create_group("reduced", track_order=True), reduced)
 
 
 @dataclass
@@ -188,10 +182,7 @@ def read_dem(path: Path) -> DemRecord | None:
             for sub_name in ("barrier", "walls", "deposit"):
                 for name, ds in group[sub_name].items():
                     arrays[f"{sub_name}/{name}"] = ds[()]
-            reduced = {k: attr_text(v) for k, v in group["reduced"].attrs.items()}
-            for key in ("flags", "options", "details"):
-                if isinstance(reduced.get(key), str):
-                    reduced[key] = json.loads(reduced[key])
+            reduced = reduced_attrs(group["reduced"])
             group["reduced"].visititems(
                 lambda name, obj: arrays.__setitem__(f"reduced/{name}", obj[()]) if isinstance(obj, h5py.Dataset) else None)
     except (OSError, KeyError, ValueError):
