@@ -160,9 +160,7 @@ def write_run(run: Run, out_dir: Path, before_provenance: Callable[[Run], None] 
     """
     target = run_path(out_dir, run.run_id)
     with atomic_h5(target) as h5:
-        channels = h5.create_group("channels", track_order=True)
-        for channel in run.channels.values():
-            _write_channel(channels, channel)
+        write_channels(h5.create_group("channels", track_order=True), run.channels.values())
         if before_provenance is not None:
             before_provenance(run)
         h5.attrs["format"] = FORMAT
@@ -192,6 +190,31 @@ def _write_tracks(h5: h5py.File, run: Run) -> None:
             group.attrs[key] = value
 
 
+def write_channels(parent: h5py.Group, channels) -> None:
+    """One group per channel under ``parent`` (``/channels``, or ``/dem/channels`` of a
+    replicate): values, times when irregular, the time base and the metadata."""
+    for channel in channels:
+        _write_channel(parent, channel)
+
+
+def read_channels(parent: h5py.Group) -> dict[str, Channel]:
+    """The channels :func:`write_channels` wrote under ``parent``, by name."""
+    channels = {}
+    for name, group in parent.items():
+        dt_s = float(group.attrs["dt_s"])
+        channels[name] = Channel(
+            name=name,
+            kind=_attr(group.attrs, "kind"),
+            unit=_attr(group.attrs, "unit"),
+            values=group["values"][()],
+            dt_s=None if np.isnan(dt_s) else dt_s,
+            t0_s=float(group.attrs["t0_s"]),
+            time_s=group["time_s"][()] if "time_s" in group else None,
+            meta=json.loads(_attr(group.attrs, "meta", "{}")),
+        )
+    return channels
+
+
 def _write_channel(parent: h5py.Group, channel: Channel) -> None:
     group = parent.create_group(channel.name)
     group.create_dataset("values", data=channel.values)
@@ -202,7 +225,7 @@ def _write_channel(parent: h5py.Group, channel: Channel) -> None:
     group.attrs["sample_rate_hz"] = np.nan if channel.dt_s is None else 1.0 / channel.dt_s
     group.attrs["dt_s"] = np.nan if channel.dt_s is None else channel.dt_s
     group.attrs["t0_s"] = channel.t0_s
-    group.attrs["meta"] = json.dumps(channel.meta, sort_keys=True)
+    group.attrs["meta"] = json.dumps(channel.meta, sort_keys=True, default=json_default)
     for key in _SCALAR_META:  # also as plain attributes, for h5py users who do not parse JSON
         if key in channel.meta:
             group.attrs[key] = channel.meta[key]
@@ -224,19 +247,7 @@ def _attr(attrs: h5py.AttributeManager, key: str, default: Any = None) -> Any:
 def read_run(path: Path) -> Run:
     """Read a run file written by :func:`write_run` back into a :class:`Run`."""
     with h5py.File(path, "r") as h5:
-        channels = {}
-        for name, group in h5.get("channels", {}).items():
-            dt_s = float(group.attrs["dt_s"])
-            channels[name] = Channel(
-                name=name,
-                kind=_attr(group.attrs, "kind"),
-                unit=_attr(group.attrs, "unit"),
-                values=group["values"][()],
-                dt_s=None if np.isnan(dt_s) else dt_s,
-                t0_s=float(group.attrs["t0_s"]),
-                time_s=group["time_s"][()] if "time_s" in group else None,
-                meta=json.loads(_attr(group.attrs, "meta", "{}")),
-            )
+        channels = read_channels(h5["channels"]) if "channels" in h5 else {}
         sources = {}
         for name, group in h5.get("sources", {}).items():
             sources[name] = Source(

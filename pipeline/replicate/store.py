@@ -44,8 +44,16 @@ from pipeline import __version__
 from pipeline.reduce.reduction import ReducedRun
 from pipeline.reduce.results import reduced_attrs, write_reduced_group
 from pipeline.replicate.sensors import TRACKS
-from pipeline.run import Channel, Run
-from pipeline.store import atomic_h5, attr_text, attr_value, json_default, stored_fingerprint
+from pipeline.run import Run
+from pipeline.store import (
+    atomic_h5,
+    attr_text,
+    attr_value,
+    json_default,
+    read_channels,
+    stored_fingerprint,
+    write_channels,
+)
 
 DEM_GROUP = "dem"
 DEM_FORMAT = "flume-dem/1"
@@ -54,7 +62,6 @@ FIGURES = ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "re
            "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap", "threads",
            "stopped_early", "stop_reason")
 _JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "manifest_json", "replicas")
-_SCALAR_META = ("height_m", "x_m", "area_m2")
 
 
 def _dumps(value: Any) -> str:
@@ -101,19 +108,7 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         group.attrs["video"] = _dumps(run.attrs.get("video", {}))
         group.attrs["replicas"] = _dumps(replicas or {})
 
-        channels = group.create_group("channels", track_order=True)
-        for channel in run.channels.values():
-            sub = channels.create_group(channel.name)
-            sub.create_dataset("values", data=channel.values)
-            sub.attrs["kind"] = channel.kind
-            sub.attrs["unit"] = channel.unit
-            sub.attrs["sample_rate_hz"] = 1.0 / channel.dt_s
-            sub.attrs["dt_s"] = channel.dt_s
-            sub.attrs["t0_s"] = channel.t0_s
-            sub.attrs["meta"] = _dumps(channel.meta)
-            for key in _SCALAR_META:
-                if key in channel.meta:
-                    sub.attrs[key] = channel.meta[key]
+        write_channels(group.create_group("channels", track_order=True), run.channels.values())
 
         tracks = group.create_group("tracks", track_order=True)
         for name in TRACKS:
@@ -171,12 +166,7 @@ def read_dem(path: Path) -> DemRecord | None:
             for key in _JSON_ATTRS:
                 if isinstance(attrs.get(key), str):
                     attrs[key] = json.loads(attrs[key])
-            channels = {}
-            for name, sub in group["channels"].items():
-                channels[name] = Channel(
-                    name=name, kind=attr_text(sub.attrs["kind"]), unit=attr_text(sub.attrs["unit"]),
-                    values=sub["values"][()], dt_s=float(sub.attrs["dt_s"]), t0_s=float(sub.attrs["t0_s"]),
-                    meta=json.loads(attr_text(sub.attrs["meta"])))
+            channels = read_channels(group["channels"])
             tracks = {name: ds[()] for name, ds in group["tracks"].items()}
             arrays: dict[str, np.ndarray] = {}
             for sub_name in ("barrier", "walls", "deposit"):
