@@ -17,9 +17,11 @@ from pipeline.replicate.store import read_dem
 from pipeline.scaleout import map_tasks
 from pipeline.synthetic.campaign import write_example_campaign
 
-GOOD = ["I25-C06-chk", "I25-C06-b50"]
+#: A check dam and a slit dam; the slit dam of the two-slit group, whose slit period (0.071 m at
+#: b/Dmax 1.2) is the narrowest a slit dam's slice can be (the one-slit group's are >= 0.105 m).
+GOOD = ["I25-C06-chk", "I20-C04-b12"]
 #: The runs have no video: their approach flow (v, h) is given as [reduce] values.
-APPROACH = {"I25-C06-chk": (1.91, 0.0325), "I25-C06-b50": (1.88, 0.0316)}
+APPROACH = {"I25-C06-chk": (1.91, 0.0325), "I20-C04-b12": (1.84, 0.0316)}
 BAD = "I20-C04-chk"
 #: Small: the real grains (Dmax 0.01 m) in a slice four grains wide (a whole slit period for the
 #: slit dam), fed for 0.15 s and run for at most 0.35 s, two replicas. The runs have no video:
@@ -139,7 +141,7 @@ def test_dem_reads_back_as_written_also_through_a_task_runner(campaign, tmp_path
     camp, out, before = campaign
     copy = tmp_path / "out"
     (copy / "runs").mkdir(parents=True)
-    # the check dam's 4-grain slice (the slit dam's holds a whole 0.125 m slit period: 3x the grains)
+    # the check dam's 4-grain slice (the slit dam's holds a whole slit period: 1.8x the grains)
     path = copy / "runs" / "I25-C06-chk.h5"
     shutil.copy(out / "runs" / "I25-C06-chk.h5", path)
     with h5py.File(path, "a") as h5:  # a cheap record: the flow has not reached the barrier
@@ -219,7 +221,7 @@ def test_pipeline_run_with_dem_does_every_stage_then_nothing(campaign, first_dem
     """`pipeline run CAMPAIGN --out OUT --dem` adds the replicate stage; a second run skips it."""
     camp, out, before = campaign
     small = tmp_path / "campaign"
-    shutil.copytree(camp, small, ignore=shutil.ignore_patterns(BAD, "I25-C06-b50"))
+    shutil.copytree(camp, small, ignore=shutil.ignore_patterns(BAD, GOOD[1]))
     with open(small / "I25-C06-chk" / "run.toml", "a") as f:  # the stages are the point, not the values
         f.write("\n[dem]\n" + "".join(f"{k} = {v}\n" for k, v in CHEAP_DEM.items()))
     target = tmp_path / "out"
