@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 from factory import write_csv_run
 
-from pipeline.reduce.results import read_reduced
+from pipeline.store import read_reduced
 from pipeline.synthetic.campaign import campaign_run_ids, write_example_campaign
 
 #: the stages a kill is drawn over

@@ -87,8 +87,14 @@ def test_every_group_round_trips(tmp_path):
     the root attributes, channels (uniform and irregular), sources, tracks with their
     measurements, and /reduced with values of every kind through the one attribute codec."""
     from pipeline.reduce.reduction import ReducedRun
-    from pipeline.reduce.results import read_reduced, read_reduced_series, write_reduced
-    from pipeline.store import attr_value, group_names, read_run_header
+    from pipeline.reduce.results import write_reduced
+    from pipeline.store import (
+        attr_value,
+        group_names,
+        read_reduced,
+        read_reduced_series,
+        read_run_header,
+    )
 
     run = _run()
     run.attrs["video"] = {"measurements": {"velocity_m_s": 2.5}, "flags": ["clock_unsynced"]}

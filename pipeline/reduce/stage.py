@@ -34,16 +34,21 @@ from pipeline.reduce.flow import barrier_geometry
 from pipeline.reduce.reduction import ReducedRun, reduce_options, reduce_run
 from pipeline.reduce.results import (
     csv_text,
-    read_reduced,
     results_row,
     results_table,
-    stored_reduce_fingerprint,
     write_parquet,
     write_reduced,
     write_text_if_changed,
 )
 from pipeline.stages import RunOutcome, run_files
-from pipeline.store import check_writable, read_run, read_run_header, remove_stale_temporaries
+from pipeline.store import (
+    check_writable,
+    read_reduced,
+    read_run,
+    read_run_header,
+    remove_stale_temporaries,
+    stored_reduce_fingerprint,
+)
 
 #: Bump when the reduction's rules change, so every run is redone.
 REDUCE_VERSION = 2

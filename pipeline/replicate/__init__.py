@@ -10,7 +10,7 @@ Modules, in the order data flows through them:
   :func:`replicate_task`), and the replicate as a :class:`pipeline.run.Run` reduced by
   :func:`pipeline.reduce.reduction.reduce_run`.
 * :mod:`~pipeline.replicate.verdict`: replicas' mean and spread, the approach match, verdicts.
-* :mod:`~pipeline.replicate.store`: ``/dem`` in the run's HDF5 file, written atomically.
+* ``/dem`` in the run's HDF5 file is written and read by :mod:`pipeline.store.dem`.
 * :mod:`~pipeline.replicate.stage`: ``pipeline dem OUT``: incremental, per-run isolation,
   ``OUT/dem_results.csv`` and ``OUT/comparison.csv``.
 """
@@ -18,7 +18,7 @@ from pipeline.replicate.config import DemConfig, dem_config
 from pipeline.replicate.replica import reduce_replicate, replica_run, replicate, replicate_task
 from pipeline.replicate.scene import ReplicaScene, SensorLayout, build_scene
 from pipeline.replicate.stage import dem_campaign, write_dem_tables
-from pipeline.replicate.store import read_dem, write_dem
+from pipeline.store import read_dem, write_dem
 
 __all__ = ["DemConfig", "ReplicaScene", "SensorLayout", "build_scene", "dem_campaign", "dem_config",
            "read_dem", "reduce_replicate", "replica_run", "replicate", "replicate_task", "write_dem",

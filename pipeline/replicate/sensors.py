@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.replicate.scene import SensorLayout
+from pipeline.store.dem import TRACKS  # what /dem/tracks stores: the records kept here
 
 #: Percentile of the lateral strips' surfaces giving a station's height.
 SURFACE_PERCENTILE = 90.0
@@ -75,9 +76,6 @@ REST_SPEED_FRACTION = 0.01
 #: ... for this long, s, and not before REST_EARLIEST_S.
 REST_HOLD_S = 0.1
 REST_EARLIEST_S = 0.2
-
-TRACKS = ("t_s", "front_x_m", "depth_station_m", "face_height_m", "bulk_density_station_kg_m3",
-          "passed_fraction", "kinetic_energy_j", "barrier_force_x_sampled_n")
 
 
 def barrier_force_x(contact_wall: np.ndarray, contact_force: np.ndarray, barrier_index: np.ndarray) -> float:

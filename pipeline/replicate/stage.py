@@ -41,10 +41,11 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.errors import InputError, internal_error, isolated
 from pipeline.paper import DEVIATION_PERCENT
+from pipeline.reduce import impact
 from pipeline.reduce.results import (
     RESULTS_COLUMNS,
+    RULES,
     csv_text,
-    read_reduced,
     results_row,
     results_table,
     write_text_if_changed,
@@ -53,9 +54,16 @@ from pipeline.reduce.stage import collect_results
 from pipeline.replicate import inflow, verdict
 from pipeline.replicate.config import FIELDS, DemConfig, dem_config
 from pipeline.replicate.replica import ReplicateError, reduce_replicate, replicate, replicate_task
-from pipeline.replicate.store import dem_fingerprint_of, read_dem, write_dem
 from pipeline.stages import RunOutcome, run_files
-from pipeline.store import read_run_header, read_tracks, remove_stale_temporaries
+from pipeline.store import (
+    dem_fingerprint_of,
+    read_dem,
+    read_reduced,
+    read_run_header,
+    read_tracks,
+    remove_stale_temporaries,
+    write_dem,
+)
 
 #: Bump when the replicate's rules change, so every run is redone.
 DEM_VERSION = 4
@@ -247,7 +255,8 @@ def _finish_run(path: Path, spec: dict[str, Any], fingerprint: str, results: lis
         run, reduced = reduced_all[0]
         if not summary["approach_ok"] and "dem_approach_mismatch" not in run.flags:
             run.flags.append("dem_approach_mismatch")
-        write_dem(path, results[0], run, reduced, fingerprint, replicas=summary)
+        write_dem(path, results[0], run, reduced, fingerprint, replicas=summary, rules=RULES,
+                  rule_codes=impact.RULE_NAMES)
         return summary_text(results, summary)
 
     text, error = isolated(reduce_and_write, stage="dem", run_id=path.stem, out_dir=out_dir)

@@ -17,10 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.reduce.results import read_reduced, read_reduced_series
-from pipeline.replicate.store import DEM_GROUP
 from pipeline.run import Run
-from pipeline.store import group_names, read_run
+from pipeline.store import DEM_GROUP, group_names, read_reduced, read_reduced_series, read_run
 
 RESULTS_CSV = "results.csv"
 FIG3_CSV = "fig3_alpha_vs_b_dmax.csv"

@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 from reduce.support import VIDEO_RUNS, rel
 
-from pipeline.reduce.results import CONTRACT_COLUMNS, RESULTS_COLUMNS, U_COLUMNS, read_reduced
+from pipeline.reduce.results import CONTRACT_COLUMNS, RESULTS_COLUMNS, U_COLUMNS
+from pipeline.store import read_reduced
 from pipeline.synthetic import signals as sg
 
 SENSOR_SIDE = ("p_peak_pa", "f_peak_n_per_m")

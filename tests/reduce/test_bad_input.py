@@ -12,7 +12,7 @@ import pytest
 from reduce.support import build_model_run, model_plan, model_truth, rel, run_cli
 
 from pipeline.reduce.reduction import reduce_run
-from pipeline.reduce.results import read_reduced
+from pipeline.store import read_reduced
 
 
 def table(out) -> pd.DataFrame:

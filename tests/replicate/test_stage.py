@@ -13,8 +13,8 @@ from pipeline.cli import main
 from pipeline.reduce.results import RESULTS_COLUMNS
 from pipeline.replicate.replica import reduce_replicate
 from pipeline.replicate.stage import DEM_EXTRA_COLUMNS, dem_campaign, run_spec
-from pipeline.replicate.store import read_dem
 from pipeline.scaleout import map_tasks
+from pipeline.store import read_dem
 from pipeline.synthetic.campaign import write_example_campaign
 
 #: A check dam and a slit dam; the slit dam of the two-slit group, whose slit period (0.071 m at

@@ -1,5 +1,5 @@
 """``/dem`` in a run's HDF5 file: the replicate, written atomically beside the experiment, and read
-back. Plain h5py, no pickles, JSON text for nested metadata (as :mod:`pipeline.store`).
+back. Plain h5py, no pickles, JSON text for nested metadata (as :mod:`pipeline.store.run_file`).
 
 Layout (format ``flume-dem/1``)::
 
@@ -25,7 +25,7 @@ Layout (format ``flume-dem/1``)::
     /dem/reduced         the replicate's reduction, written and read as /reduced
                          (:func:`pipeline.reduce.results.write_reduced_group`)
 
-Writing replaces ``/dem`` as a whole through :func:`pipeline.store.atomic_h5` (``mode="a"``: a
+Writing replaces ``/dem`` as a whole through :func:`pipeline.store.run_file.atomic_h5` (``mode="a"``: a
 copy of the file with the new group, renamed over it), so the experiment's groups are never at
 risk and a crash leaves the previous file.
 """
@@ -41,11 +41,9 @@ import h5py
 import numpy as np
 
 from pipeline import __version__
-from pipeline.reduce.reduction import ReducedRun
-from pipeline.reduce.results import reduced_attrs, write_reduced_group
-from pipeline.replicate.sensors import TRACKS
 from pipeline.run import Run
-from pipeline.store import (
+from pipeline.store.reduced import reduced_attrs, write_reduced_group
+from pipeline.store.run_file import (
     atomic_h5,
     attr_text,
     attr_value,
@@ -57,6 +55,9 @@ from pipeline.store import (
 
 DEM_GROUP = "dem"
 DEM_FORMAT = "flume-dem/1"
+#: The virtual sensors' records stored in /dem/tracks (the replicate's sensors record them).
+TRACKS = ("t_s", "front_x_m", "depth_station_m", "face_height_m", "bulk_density_station_kg_m3",
+          "passed_fraction", "kinetic_energy_j", "barrier_force_x_sampled_n")
 #: Scalar run figures of a replicate result stored as /dem attributes.
 FIGURES = ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "record_dt_s", "snapshots",
            "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap", "threads",
@@ -68,8 +69,9 @@ def _dumps(value: Any) -> str:
     return json.dumps(value, sort_keys=True, default=json_default)
 
 
-def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun, fingerprint: str,
-              replicas: dict[str, Any] | None = None) -> None:
+def write_dem(path: Path, result: dict[str, Any], run: Run, reduced, fingerprint: str,
+              replicas: dict[str, Any] | None = None, *, rules: dict | None = None,
+              rule_codes: dict | None = None) -> None:
     """Replace ``/dem`` of a run file with a replicate (module docstring layout), atomically.
 
     Parameters
@@ -80,8 +82,9 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         :func:`pipeline.replicate.replica.replicate`'s result.
     run : Run
         The replica (:func:`pipeline.replicate.replica.replica_run`).
-    reduced : ReducedRun
-        Its reduction.
+    reduced : pipeline.reduce.reduction.ReducedRun
+        Its reduction, stored as ``/dem/reduced`` with the reduction's ``rules`` and
+        ``rule_codes`` (as ``/reduced``).
     fingerprint : str
         The stage's fingerprint of the inputs (:func:`pipeline.replicate.stage.dem_fingerprint`).
     replicas : dict, optional
@@ -129,7 +132,8 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced: ReducedRun,
         deposit.create_dataset("final_x_m", data=np.asarray(arrays["final_x_m"], dtype=float))
         deposit.create_dataset("radius_m", data=np.asarray(arrays["radius_m"], dtype=float))
 
-        write_reduced_group(group.create_group("reduced", track_order=True), reduced)
+        write_reduced_group(group.create_group("reduced", track_order=True), reduced, rules=rules,
+                            rule_codes=rule_codes)
 
 
 @dataclass
