@@ -90,6 +90,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.analytical import verdict
 from pipeline.analytical.comparison_models import energy_runup, jump_runup, load_model_alpha2
 from pipeline.analytical.momentum import momentum_runup_froude_limit, solve_momentum
 from pipeline.atomic import replacing
@@ -127,7 +128,7 @@ DEM_VS_EXPERIMENT = (
     ("alpha2", "alpha2"), ("runup_m", "runup_m"), ("runup_ratio", "runup_ratio"),
     ("static_f_n_per_m", "static_f_n_per_m"),
 )
-#: The impact response the DEM predicts, with a verdict each (``pipeline.replicate.verdict``).
+#: The impact response the DEM predicts, with a verdict each (``pipeline.analytical.verdict``).
 DEM_PREDICTED = ("p_peak_pa", "f_peak_n_per_m", "alpha1", "alpha2", "runup_m", "static_f_n_per_m")
 #: Columns appended by ``comparison_table(..., dem_results=...)``, in order (module docstring).
 DEM_COMPARISON_COLUMNS = tuple(
@@ -299,9 +300,7 @@ def _truth(value) -> bool | None:
 
 
 def _verdicts(results: pd.DataFrame, dem: pd.DataFrame, out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The approach match and a verdict per predicted quantity (``pipeline.replicate.verdict``)."""
-    from pipeline.replicate import verdict
-
+    """The approach match and a verdict per predicted quantity (``pipeline.analytical.verdict``)."""
     n = len(results)
     cols: dict[str, np.ndarray] = {"dem_replicas": numeric_column(dem, "dem_replicas")}
     for key in ("velocity", "depth", "density"):

@@ -9,7 +9,7 @@ Modules, in the order data flows through them:
 * :mod:`~pipeline.replicate.replica`: settle, release, simulate (the picklable
   :func:`replicate_task`), and the replicate as a :class:`pipeline.run.Run` reduced by
   :func:`pipeline.reduce.reduction.reduce_run`.
-* :mod:`~pipeline.replicate.verdict`: replicas' mean and spread, the approach match, verdicts.
+* :mod:`pipeline.analytical.verdict` (used here): replicas' mean and spread, the approach match, verdicts.
 * ``/dem`` in the run's HDF5 file is written and read by :mod:`pipeline.store.dem`.
 * :mod:`~pipeline.replicate.stage`: ``pipeline dem OUT``: incremental, per-run isolation,
   ``OUT/dem_results.csv`` and ``OUT/comparison.csv``.

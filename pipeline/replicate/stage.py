@@ -39,6 +39,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline import __version__
+from pipeline.analytical import verdict
 from pipeline.errors import InputError, internal_error, isolated
 from pipeline.paper import DEVIATION_PERCENT
 from pipeline.reduce import impact
@@ -51,7 +52,7 @@ from pipeline.reduce.results import (
     write_text_if_changed,
 )
 from pipeline.reduce.stage import collect_results
-from pipeline.replicate import inflow, verdict
+from pipeline.replicate import inflow
 from pipeline.replicate.config import FIELDS, DemConfig, dem_config
 from pipeline.replicate.replica import ReplicateError, reduce_replicate, replicate, replicate_task
 from pipeline.stages import RunOutcome, run_files
@@ -266,7 +267,7 @@ def _finish_run(path: Path, spec: dict[str, Any], fingerprint: str, results: lis
 def replicas_record(spec: dict[str, Any], results: list[dict[str, Any]], reduced: list[Any]) -> dict[str, Any]:
     """What ``/dem`` keeps of all the replicas: each one's predicted and approach values, seed,
     cost and approach match; the mean and spread of each quantity; whether the approach flow
-    matched in every replica (:mod:`pipeline.replicate.verdict`)."""
+    matched in every replica (:mod:`pipeline.analytical.verdict`)."""
     target = spec.get("approach")
     rows = []
     for result, red in zip(results, reduced, strict=True):

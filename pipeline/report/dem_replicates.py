@@ -8,7 +8,7 @@ F'_peak, runup) and a figure of DEM against experiment with the 1:1 line; then, 
 the replicate's approach flow matched the measured one, and the impact prediction against the
 experiment (experiment ± u, DEM mean ± spread of the replicas and the verdict per quantity, as a
 table and as 1:1 panels). Definitions: ``docs/dem_replicate.md`` and
-:mod:`pipeline.replicate.verdict`. Only reads what :func:`pipeline.report.inputs.load_inputs`
+:mod:`pipeline.analytical.verdict`. Only reads what :func:`pipeline.report.inputs.load_inputs`
 read; columns an older comparison.csv lacks give a note, not an error.
 """
 from __future__ import annotations

@@ -147,7 +147,7 @@ def study_specs(*, b_over_dmax: Sequence[float] = B_OVER_DMAX, froude: float = F
 
 def case_row(spec: dict[str, Any], result: dict[str, Any]) -> dict[str, Any]:
     """One case's row (module docstring) from its spec and :func:`replicate_task`'s result."""
-    from pipeline.replicate import verdict
+    from pipeline.analytical import verdict
     from pipeline.replicate.replica import reduce_replicate
 
     run, reduced = reduce_replicate(spec["manifest"], result)

@@ -8,7 +8,8 @@ import pytest
 from replicate.support import manifest
 
 import dem
-from pipeline.replicate import inflow, verdict
+from pipeline.analytical import verdict
+from pipeline.replicate import inflow
 from pipeline.replicate.config import dem_config
 from pipeline.replicate.replica import reduce_replicate, replicate
 from pipeline.replicate.sensors import surface_height

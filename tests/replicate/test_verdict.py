@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.analytical import verdict
 from pipeline.analytical.tables import comparison_table
-from pipeline.replicate import verdict
 
 
 def test_the_spread_is_the_sample_standard_deviation_of_the_replicas():
