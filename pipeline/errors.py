@@ -63,7 +63,7 @@ def internal_error(exc: BaseException, *, stage: str, run_id: str, out_dir: Path
 
     The traceback is written to ``OUT/logs/<run_id>-<stage>-traceback.txt`` (``<stage>-traceback.txt``
     for a stage as a whole; replaced by a later failure of the same run and stage) and, as one line, to the day log of OUT
-    (:mod:`pipeline.scheduled.logs`). The message names that file, so a user can send it.
+    (:mod:`pipeline.day_log`). The message names that file, so a user can send it.
     """
     import traceback
 
@@ -71,7 +71,7 @@ def internal_error(exc: BaseException, *, stage: str, run_id: str, out_dir: Path
     message = f"internal error: {type(exc).__name__}: {exc}"
     if out_dir is None:
         return message
-    from pipeline.scheduled.logs import LOG_DIR, current_log
+    from pipeline.day_log import LOG_DIR, current_log
 
     name = stage if run_id in ("", "-") else f"{run_id}-{stage}"  # "-": the stage as a whole
     safe = "".join(c if c.isalnum() or c in "._-" else "_" for c in name)[:200]

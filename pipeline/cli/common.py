@@ -275,7 +275,7 @@ def warnings_to_log(command: str, out_dir: Path | None) -> Iterator[None]:
             def to_log(message, category, filename, lineno, file=None, line=None):
                 if out_dir is None or not Path(out_dir).is_dir():
                     return
-                from pipeline.scheduled.logs import current_log
+                from pipeline.day_log import current_log
 
                 with contextlib.suppress(OSError):  # a warning must never fail the command
                     current_log(out_dir).event(command, "-", "warning",
@@ -306,7 +306,7 @@ def run_handler(args, handler: Callable[[argparse.Namespace], int]) -> int:
     except KeyboardInterrupt:
         with _no_second_interrupt():
             if out is not None and command != "run" and Path(out).is_dir():  # `run` logs its own
-                from pipeline.scheduled.logs import current_log
+                from pipeline.day_log import current_log
 
                 with contextlib.suppress(OSError):
                     current_log(out).event(command, "-", "interrupted", INTERRUPTED)

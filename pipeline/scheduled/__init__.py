@@ -6,7 +6,8 @@ Modules:
 - :mod:`~pipeline.scheduled.stages`: ingest, reduce, added per-run stages (the DEM hook,
   :class:`Stage`) and the report, each logged and shown as progress.
 - :mod:`~pipeline.scheduled.lock`: the lock on OUT (flock; stale locks taken over).
-- :mod:`~pipeline.scheduled.logs`: ``OUT/logs/pipeline-run-YYYY-MM-DD.log``, append-only.
+- the day log ``OUT/logs/pipeline-run-YYYY-MM-DD.log`` (append-only) is :mod:`pipeline.day_log`,
+  which every command writes to.
 - :mod:`~pipeline.scheduled.state`: when the report is out of date.
 
 See ``docs/scheduled.md`` for systemd and cron set-ups.

@@ -20,10 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline import __version__
+from pipeline.day_log import LOG_DIR, RunLog, active, invocation_id
 from pipeline.errors import INTERRUPTED
 from pipeline.progress import Progress, StepProgress
 from pipeline.scheduled.lock import Holder, LockHeld, RunLock
-from pipeline.scheduled.logs import LOG_DIR, RunLog, active, invocation_id
 from pipeline.scheduled.stages import (
     REDUCE,
     ProgressFactory,

@@ -12,10 +12,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pipeline.day_log import RunLog
 from pipeline.errors import isolated
 from pipeline.ingest.campaign import ingest_campaign
 from pipeline.reduce.stage import reduce_campaign
-from pipeline.scheduled.logs import RunLog
 from pipeline.scheduled.state import report_fingerprint, report_is_current, write_state
 from pipeline.stages import RunOutcome, campaign_runs, run_files
 

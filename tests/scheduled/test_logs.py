@@ -5,7 +5,7 @@ import subprocess
 import sys
 from datetime import UTC, datetime
 
-from pipeline.scheduled.logs import RunLog, log_files, log_path
+from pipeline.day_log import RunLog, log_files, log_path
 from pipeline.stages import RunOutcome
 
 
@@ -26,7 +26,7 @@ def test_lines_are_tab_separated_and_timestamped(tmp_path):
 
 def test_earlier_lines_are_kept_and_writers_do_not_interleave(tmp_path):
     RunLog(tmp_path, "old").event("run", "-", "summary", "earlier")
-    code = ("import sys; from pipeline.scheduled.logs import RunLog; log = RunLog(sys.argv[1], sys.argv[2]); "
+    code = ("import sys; from pipeline.day_log import RunLog; log = RunLog(sys.argv[1], sys.argv[2]); "
             "[log.event('ingest', f'R{i}', 'done', 'x' * 300) for i in range(200)]")
     procs = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path), f"w{k}"]) for k in range(3)]
     for proc in procs:

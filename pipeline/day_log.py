@@ -1,4 +1,5 @@
-"""The log of ``pipeline run``: ``OUT/logs/pipeline-run-YYYY-MM-DD.log``, one file per UTC day.
+"""The day log of OUT: ``OUT/logs/pipeline-run-YYYY-MM-DD.log``, one file per UTC day, written by
+``pipeline run`` and by every command that meets a warning, a crash or Ctrl-C.
 
 Every line is one event, tab-separated, so that it reads well and splits with
 ``awk -F'\\t'`` or ``pandas.read_csv(sep="\\t", header=None)``::
