@@ -116,6 +116,17 @@ def positive(text: str) -> float:
     return value
 
 
+def run_files_or_say(command: str, out) -> list:
+    """The run files of OUT; when there are none, says so (as ``pipeline COMMAND``) and returns []."""
+    from pipeline.stages import run_files
+
+    paths = run_files(out)
+    if not paths:
+        print(f"pipeline {command}: no run files in {Path(out) / 'runs'} (run `pipeline ingest` first)",
+              file=sys.stderr)
+    return paths
+
+
 def non_negative(text: str) -> float:
     value = float(text)
     if not value >= 0 or not math.isfinite(value):

@@ -39,6 +39,7 @@ from pipeline.cli.common import (
     non_negative,
     particle_scale,
     positive,
+    run_files_or_say,
     summary,
     task_runner,
     value_list,
@@ -140,12 +141,9 @@ def cmd_dem(args) -> int:
     """Handler of ``pipeline dem [run] OUT`` (returns the exit code)."""
     from pipeline.progress import Progress, RunProgress
     from pipeline.replicate.stage import dem_campaign
-    from pipeline.stages import run_files
 
-    paths = run_files(args.out)
+    paths = run_files_or_say("dem", args.out)
     if not paths:
-        print(f"pipeline dem: no run files in {Path(args.out) / 'runs'} (run `pipeline ingest` first)",
-              file=sys.stderr)
         return EXIT_RUN_FAILED
     total = len(args.runs) if args.runs else len(paths)
     lines = Progress("dem", total)

@@ -7,10 +7,8 @@ and sets the exit code (0 all good, 1 some run failed, 2 usage error; README, Co
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
-from pipeline.cli.common import EXIT_RUN_FAILED, existing_dir, summary
+from pipeline.cli.common import EXIT_RUN_FAILED, existing_dir, run_files_or_say, summary
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -42,12 +40,9 @@ def cmd_reduce(args) -> int:
     """Handler of ``pipeline reduce`` (returns the exit code)."""
     from pipeline.progress import Progress
     from pipeline.reduce.stage import reduce_campaign
-    from pipeline.stages import run_files
 
-    paths = run_files(args.out)
+    paths = run_files_or_say("reduce", args.out)
     if not paths:
-        print(f"pipeline reduce: no run files in {Path(args.out) / 'runs'} (run `pipeline ingest` first)",
-              file=sys.stderr)
         return EXIT_RUN_FAILED
     total = len(args.runs) if args.runs else len(paths)
     progress = Progress("reduce", total)

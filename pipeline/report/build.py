@@ -119,9 +119,9 @@ def build_document(inputs: CampaignInputs, *, alpha_u: float | None = None,
     )
 
 
-def _table_stamps(inputs: CampaignInputs) -> list:
+def _table_stamps(out_dir: Path) -> list:
     """Stamps of the tables the report reads in OUT (not the lock, the state or the logs)."""
-    return [file_stamp(p) for p in sorted(inputs.out_dir.iterdir())
+    return [file_stamp(p) for p in sorted(Path(out_dir).iterdir())
             if p.suffix in (".csv", ".json") and not p.name.startswith(".") and p.is_file()]
 
 
@@ -133,7 +133,7 @@ def _key_campaign_figures(document: Document, inputs: CampaignInputs, options: d
     """Keys for the figures that have none (the campaign-wide ones), by what each reads: OUT's
     tables, and the run files too for the DEM replicates (and for every figure when there is
     no results.csv, since then the groups' colours come from the run files)."""
-    tables = _table_stamps(inputs)
+    tables = _table_stamps(inputs.out_dir)
     runs = [file_stamp(r.path) for r in inputs.runs]
 
     def walk(blocks: list, with_runs: bool) -> None:
@@ -181,7 +181,7 @@ def input_stamp(out_dir: Path, campaign_dir: Path | None, options: dict) -> str:
     parts: list = [code_stamp(), options, str(campaign_dir)]
     runs = out_dir / "runs"
     parts += [file_stamp(p) for p in sorted(runs.glob("*.h5")) if not p.name.startswith(".")] if runs.is_dir() else []
-    parts += [file_stamp(p) for p in sorted(out_dir.glob("*")) if p.suffix in (".csv", ".json")]
+    parts += _table_stamps(out_dir)
     if campaign_dir is not None and Path(campaign_dir).is_dir():
         for folder in sorted(p for p in Path(campaign_dir).iterdir() if p.is_dir()):
             with contextlib.suppress(OSError):
@@ -244,19 +244,19 @@ def build_report(out_dir: Path, *, campaign_dir: Path | None = None, alpha_u: fl
     timeless = build_document(inputs, alpha_u=alpha_u, built_utc=_FINGERPRINT_TIME)
     _key_campaign_figures(timeless, inputs, {"alpha_u": alpha_u})  # the paper does not change a figure
     fingerprint = document_fingerprint(timeless, options)
-    document = build_document(inputs, alpha_u=alpha_u)
-    _key_campaign_figures(document, inputs, {"alpha_u": alpha_u})
     result.failed_runs = [r.run_id for r in inputs.runs if failure_of(inputs, r)]
     result.missing = list(inputs.missing)
     result.seconds["load"] = time.perf_counter() - start
     new_stamp = {"fingerprint": fingerprint, "inputs": input_stamp(out_dir, inputs.campaign_dir, options),
                  "campaign_dir": str(inputs.campaign_dir) if inputs.campaign_dir else None,
                  "failed_runs": result.failed_runs, "missing": result.missing,
-                 "figures": len(document.figures())}
+                 "figures": len(timeless.figures())}
     if not force and outputs_exist and stamp.get("fingerprint") == fingerprint:  # files touched, same report
         write_text(stamp_path, json.dumps({**new_stamp, "pdf_pages": stamp.get("pdf_pages", 0)}))
         return _unchanged(result, stamp, progress)
 
+    document = build_document(inputs, alpha_u=alpha_u)  # the same document, with the build time
+    _key_campaign_figures(document, inputs, {"alpha_u": alpha_u})
     start = time.perf_counter()
     cache = FigureCache(report_dir / CACHE_DIR)
     figures = document.figures()

@@ -151,8 +151,9 @@ class _Builder:
         width = self.landscape_width if block.wide else self.width
         if block.caption:
             self.paragraph(block.caption, "caption")
+        widths = self._widths(block, TABLE_PT)  # of every column, once for all its parts
         for group in self._column_groups(block, width):
-            self.story.append(self._table_part(block, group, width))
+            self.story.append(self._table_part(block, group, width, widths))
         if block.wide:
             self.turn(landscape=False)
 
@@ -188,14 +189,13 @@ class _Builder:
             used += widths[i]
         return groups + [current]
 
-    def _table_part(self, block: Table, group: list[int], width: float):
+    def _table_part(self, block: Table, group: list[int], width: float, all_widths: list[float]):
         from reportlab.lib import colors
         from reportlab.lib.styles import ParagraphStyle
         from reportlab.platypus import Paragraph as P
         from reportlab.platypus import Table as RLTable
         from reportlab.platypus import TableStyle
 
-        all_widths = self._widths(block, TABLE_PT)
         natural = sum(all_widths[i] for i in group)
         size = max(MIN_TABLE_PT, min(TABLE_PT, TABLE_PT * width / natural))
         widths = [w * size / TABLE_PT for w in (all_widths[i] for i in group)]

@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.atomic import write_text
 from pipeline.studies.runup_scene import RunupSpec, build_runup_scene
-from pipeline.studies.sweep import run_runup, write_atomic
+from pipeline.studies.sweep import run_runup
 
 WORK_PRECISION_CSV = "dem_work_precision.csv"
 #: Default reference scene and levels.
@@ -147,4 +148,4 @@ def run_convergence(reference: RunupSpec, dt_fractions: Sequence[float] = DT_FRA
 def write_work_precision(out_dir: Path, table: pd.DataFrame) -> Path:
     """Write ``OUT/dem_work_precision.csv`` atomically."""
     text = table[list(WORK_PRECISION_COLUMNS)].to_csv(index=False, float_format="%.6g", na_rep="")
-    return write_atomic(Path(out_dir) / WORK_PRECISION_CSV, text)
+    return write_text(Path(out_dir) / WORK_PRECISION_CSV, text)

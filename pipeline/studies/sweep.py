@@ -338,17 +338,12 @@ def _plain(value):
     return value
 
 
-def write_atomic(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a hidden temporary file renamed over it."""
-    return write_text(path, text)
-
-
 def write_sweep(out_dir: Path, table: pd.DataFrame, fit: SweepFit,
                 options: dict | None = None) -> tuple[Path, Path]:
     """Write ``dem_sweep.csv`` and ``dem_sweep_fit.json`` into ``out_dir`` (atomically)."""
     out_dir = Path(out_dir)
-    csv = write_atomic(out_dir / SWEEP_CSV, table[list(SWEEP_COLUMNS)].to_csv(
+    csv = write_text(out_dir / SWEEP_CSV, table[list(SWEEP_COLUMNS)].to_csv(
         index=False, float_format="%.6g", na_rep=""))
     record = fit_record(fit, options)
     text = json.dumps(record, indent=2, allow_nan=False, default=str)
-    return csv, write_atomic(out_dir / SWEEP_FIT_JSON, text + "\n")
+    return csv, write_text(out_dir / SWEEP_FIT_JSON, text + "\n")
