@@ -96,8 +96,11 @@ def isolated(func: Callable[[], T], *, stage: str, run_id: str, out_dir: Path | 
     Every stage (ingest, video analysis, reduce, the DEM replicate, the scheduled job's stages)
     runs each run through this one function.
     """
+    stop_if_interrupted()
     try:
-        return func(), ""
+        value = func()
+        stop_if_interrupted()
+        return value, ""
     except UsageError:  # nothing of the command can go on (OUT cannot be written)
         raise
     except InputError as exc:
@@ -106,6 +109,33 @@ def isolated(func: Callable[[], T], *, stage: str, run_id: str, out_dir: Path | 
         return None, os_error_text(exc)
     except Exception as exc:  # noqa: BLE001 - the whole point: one run's failure is that run's alone
         return None, internal_error(exc, stage=stage, run_id=run_id, out_dir=out_dir)
+
+
+class _Interrupt:
+    pending = False
+
+
+def on_interrupt(signum, frame) -> None:
+    """SIGINT handler: Python's own (raise :class:`KeyboardInterrupt`), and remembered.
+
+    CPython prints and drops an exception raised inside a finalizer or a weakref callback
+    ("Exception ignored in ..."); a Ctrl-C that lands there during a garbage collection would be
+    lost and the command would run to its end. Remembered, it is raised again by
+    :func:`stop_if_interrupted` at the next run boundary (:func:`isolated` checks before and
+    after each run)."""
+    _Interrupt.pending = True
+    raise KeyboardInterrupt
+
+
+def stop_if_interrupted() -> None:
+    """Raise :class:`KeyboardInterrupt` when a Ctrl-C came (:func:`on_interrupt`) and was dropped."""
+    if _Interrupt.pending:
+        raise KeyboardInterrupt
+
+
+def interrupt_handled() -> None:
+    """The command has answered the Ctrl-C: forget it."""
+    _Interrupt.pending = False
 
 
 #: What a command interrupted by Ctrl-C says (on one line) and logs: every output is written to

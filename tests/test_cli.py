@@ -96,6 +96,37 @@ def test_python_warnings_go_to_the_day_log_not_the_terminal(tmp_path, capsys):
     assert "\tmodel fit\t-\twarning\t\tRuntimeWarning: The iteration is not making good progress" in log
 
 
+def test_a_ctrl_c_dropped_in_a_finalizer_still_ends_the_command(tmp_path, capsys):
+    """CPython drops an exception raised in a finalizer or weakref callback ("Exception ignored
+    in ..."), so a Ctrl-C that lands in a garbage collection would let the command run to its
+    end; it is remembered and raised at the next run boundary instead, without that report."""
+    import argparse
+
+    from pipeline.cli.common import run_handler
+    from pipeline.errors import isolated
+
+    class Collected:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)  # the handler runs here, inside the finalizer
+
+    after = []
+
+    def handler(args):
+        Collected()  # collected at once: the KeyboardInterrupt is raised and dropped in __del__
+        after.append("the finalizer returned")
+        isolated(lambda: after.append("the next run started"), stage="ingest", run_id="R2", out_dir=None)
+        return 0
+
+    out = tmp_path / "out"
+    out.mkdir()
+    assert run_handler(argparse.Namespace(command="ingest", out=out), handler) == 130
+    assert after == ["the finalizer returned"]
+    err = capsys.readouterr().err
+    assert err == "pipeline ingest: interrupted; outputs are intact; rerun to continue\n", err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert run_handler(argparse.Namespace(command="ingest", out=out), lambda args: 0) == 0  # forgotten
+
+
 def _interrupt_when(proc: subprocess.Popen, condition, timeout: float = 60.0) -> tuple[int, str]:
     deadline = time.monotonic() + timeout
     while not condition() and proc.poll() is None and time.monotonic() < deadline:

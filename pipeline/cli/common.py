@@ -303,18 +303,21 @@ def run_handler(args, handler: Callable[[argparse.Namespace], int]) -> int:
 
     OUT is ``args.log_out`` when the command sets it (``None``: no day log, as the DEM studies,
     whose ``--out`` may be any folder), else ``args.out``."""
-    from pipeline.errors import INTERRUPTED, UsageError
+    from pipeline.errors import INTERRUPTED, UsageError, interrupt_handled, stop_if_interrupted
 
     command = getattr(args, "command", None) or "pipeline"
     out = getattr(args, "log_out", getattr(args, "out", None))
     quiet_third_parties()
     try:
-        with warnings_to_log(command, out):
-            return handler(args)
+        with warnings_to_log(command, out), _interrupts_remembered():
+            code = handler(args)
+            stop_if_interrupted()  # a Ctrl-C dropped where no run boundary came after it
+            return code
     except UsageError as exc:
         print(f"pipeline {command}: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        interrupt_handled()
         with _no_second_interrupt():
             if out is not None and command != "run" and Path(out).is_dir():  # `run` logs its own
                 from pipeline.day_log import current_log
@@ -323,6 +326,35 @@ def run_handler(args, handler: Callable[[argparse.Namespace], int]) -> int:
                     current_log(out).event(command, "-", "interrupted", INTERRUPTED)
             print(f"pipeline {command}: {INTERRUPTED}", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _interrupts_remembered() -> Iterator[None]:
+    """During the block, Ctrl-C is handled by :func:`pipeline.errors.on_interrupt` (so that one
+    landing in a finalizer is not lost) and the "Exception ignored" report of such a drop is
+    not printed (the interrupt is raised again at the next run boundary). Left alone where
+    Ctrl-C is ignored (a job started in the background) or outside the main thread."""
+    from pipeline.errors import on_interrupt
+
+    previous_hook = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+            previous_hook(unraisable)
+
+    replace = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    try:
+        if replace:
+            signal.signal(signal.SIGINT, on_interrupt)
+    except ValueError:  # not the main thread
+        replace = False
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous_hook
+        if replace:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @contextlib.contextmanager
