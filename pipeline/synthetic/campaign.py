@@ -38,6 +38,7 @@ from pipeline.physics import G_M_S2, froude_number, mixture_density
 from pipeline.synthetic import signals as sg
 from pipeline.synthetic import video as sv
 from pipeline.synthetic import writers
+from pipeline.synthetic.conditions import Conditions
 
 DEFAULT_SEED = 20260314
 TRUTH_SCHEMA = "flume-example-truth/1"
@@ -282,7 +283,7 @@ def _draw_flow(rng: np.random.Generator, inclination_deg: float, alpha1: float, 
 
 
 def _plan_dynamics(index: int, inclination_deg: float, solid_fraction: float, b_over_dmax: float,
-                   n_slits: int, seed: int, tail_s: float) -> dict[str, Any]:
+                   n_slits: int, seed: int, tail_s: float, conditions: Conditions) -> dict[str, Any]:
     """Seeded flow, front, face height and solved face load, depth history and pore-pressure
     ratio of one run."""
     rng = _rng(seed, index, 0)
@@ -293,7 +294,10 @@ def _plan_dynamics(index: int, inclination_deg: float, solid_fraction: float, b_
     v, h, _ = _draw_flow(rng, inclination_deg, alpha1, alpha2)
     froude = froude_number(v, h, inclination_deg)
     band = sg.band_fraction(b_over_dmax)
-    front = sg.Front(BARRIER_X_M, v, rng.uniform(0.5, 1.5))
+    deceleration = rng.uniform(0.5, 1.5)  # drawn in any case: the other draws stay the example's
+    if conditions.deceleration_m_s2 is not None:
+        deceleration = conditions.deceleration_m_s2
+    front = sg.Front(BARRIER_X_M, v, deceleration)
     hydrostatic = FLUID_DENSITY_KG_M3 / rho  # pore-pressure ratio of water at rest in the mix
     # lateral stress of the saturated deposit: K0 on the effective stress plus the pore water
     earth_k = K0 * (1.0 - hydrostatic) + hydrostatic
@@ -301,7 +305,7 @@ def _plan_dynamics(index: int, inclination_deg: float, solid_fraction: float, b_
     load = _face_load(rng, front.arrival_time_s, v, h, rho, alpha1, alpha2, froude, band, static_gradient, tail_s)
     open_fraction = n_slits * b_over_dmax * D_MAX_M / FLUME_WIDTH_M
     settle_end = front.arrival_time_s + load.face.runup_time_s + load.face.settle_time_s
-    depth, speed = _depth_history(rng, front, h, froude, open_fraction, band, settle_end)
+    depth, speed = _depth_history(rng, front, h, froude, open_fraction, band, settle_end, conditions)
     pore = sg.PorePressureRatio(
         front=0.5 * hydrostatic,  # the coarse front is drier
         body=hydrostatic + 0.6 * (1.0 - hydrostatic),  # the body partly liquefied
@@ -348,14 +352,16 @@ def _face_load(rng: np.random.Generator, t_a: float, v: float, h: float, rho: fl
 
 
 def _depth_history(rng: np.random.Generator, front: sg.Front, h: float, froude: float, open_fraction: float,
-                   band: float, settle_end: float) -> tuple[sg.DepthHistory, float]:
+                   band: float, settle_end: float, conditions: Conditions) -> tuple[sg.DepthHistory, float]:
     """Depth at the station (surge, reflected shock, drainage) and the shock speed, m/s.
 
     The depth behind the shock follows the momentum approach: h1/h = eq. 5 at Fr, B,
     alpha_u = :data:`OUTFLOW_RATIO` and k = :data:`SHOCK_EARTH_PRESSURE_K` (rho1 = rho0), times
     1 + U(-3 %, 3 %) of measurement scatter, so a fit of eq. 5 to the campaign has a known
     answer (README, the example's truth). The shock speed follows from the mass balance across
-    it (paper eq. 3). The face runup stays above h1 (1.2-1.8 h1 on the example).
+    it (paper eq. 3). The face runup stays above h1 (1.2-1.8 h1 on the example). The shock's
+    rise time and the surge exponent are the ``conditions``' (the example's: 0.015 s, 0.3); the
+    plateau lasts at least 0.1 s after the rise.
     """
     ratio = momentum_runup(froude, open_fraction, OUTFLOW_RATIO, k=SHOCK_EARTH_PRESSURE_K)
     h1 = h * float(ratio) * (1.0 + rng.uniform(-SHOCK_DEPTH_SCATTER, SHOCK_DEPTH_SCATTER))
@@ -366,12 +372,12 @@ def _depth_history(rng: np.random.Generator, front: sg.Front, h: float, froude: 
         depth_m=h,
         front_passage_s=t_s,
         peak_delay_s=min(rng.uniform(0.03, 0.05), 0.35 * (t_shock - t_s)),  # peak well before the shock
-        surge_exponent=0.3,
+        surge_exponent=conditions.surge_exponent,
         shock_arrival_s=t_shock,
         shock_depth_m=h1,
-        shock_rise_s=0.015,
+        shock_rise_s=conditions.shock_rise_s,
         residual_depth_m=h1 * (0.85 - 0.35 * band),
-        drain_start_s=max(settle_end, t_shock + SHOCK_PLATEAU_S),
+        drain_start_s=max(settle_end, t_shock + max(SHOCK_PLATEAU_S, conditions.shock_rise_s + 0.1)),
         drain_time_s=0.6,
     )
     return depth, speed
@@ -399,7 +405,8 @@ def _plan_logs(index: int, seed: int, arrival_s: float) -> tuple[LogPlan, ...]:
     return tuple(logs)
 
 
-def _plan_trigger_and_video(index: int, seed: int, dynamics: dict[str, Any]) -> tuple[float, VideoPlan]:
+def _plan_trigger_and_video(index: int, seed: int, dynamics: dict[str, Any],
+                            conditions: Conditions) -> tuple[float, VideoPlan]:
     """The trigger pulse's end and the side-view video of a run (random stream 5).
 
     The camera is started 0.05-0.15 s before the trigger and records until
@@ -432,11 +439,12 @@ def _plan_trigger_and_video(index: int, seed: int, dynamics: dict[str, Any]) -> 
         flicker_amplitude=float(rng.uniform(0.02, 0.04)), flicker_hz=100.0,  # 50 Hz mains
         flicker_phase_rad=float(rng.uniform(0.0, 2.0 * np.pi)),
         illumination_drift_per_s=float(rng.uniform(-0.02, 0.02)), noise_dn=VIDEO_NOISE_DN,
+        shake_px=conditions.shake_px, shake_hz=conditions.shake_hz, shake_phase_rad=conditions.shake_phase_rad,
     )
     flow = sv.FlowField(dynamics["front"], dynamics["depth"], dynamics["load"].face, STATION_X_M,
                         dynamics["extra"]["shock_speed_m_s"])
     _check_view(camera)
-    return fall, VideoPlan(source, "side.avi" if source == "avi" else "frames", camera, flow)
+    return fall, VideoPlan(source, "side.avi" if source == "avi" else "frames", camera, flow, conditions.look)
 
 
 def _check_view(camera: sv.Camera) -> None:
@@ -514,7 +522,8 @@ def campaign_run_ids() -> list[str]:
     return [run_id_for(inclination, cs, b) for inclination, cs, _ in GROUPS for b in B_OVER_DMAX]
 
 
-def plan_campaign(seed: int = DEFAULT_SEED, runs: list[str] | None = None) -> list[RunPlan]:
+def plan_campaign(seed: int = DEFAULT_SEED, runs: list[str] | None = None,
+                  conditions: Conditions | None = None) -> list[RunPlan]:
     """The runs of the example campaign, in order (deterministic in ``seed``).
 
     Parameters
@@ -522,7 +531,11 @@ def plan_campaign(seed: int = DEFAULT_SEED, runs: list[str] | None = None) -> li
     seed : int
     runs : list of str, optional
         Only these run ids; each is planned exactly as in the full campaign.
+    conditions : Conditions, optional
+        Harder footage for every run (:mod:`pipeline.synthetic.conditions`); default the
+        example's.
     """
+    conditions = conditions or Conditions()
     known = campaign_run_ids()
     unknown = sorted(set(runs or ()) - set(known))
     if unknown:
@@ -533,9 +546,10 @@ def plan_campaign(seed: int = DEFAULT_SEED, runs: list[str] | None = None) -> li
             index = g * len(B_OVER_DMAX) + j
             if runs is not None and known[index] not in runs:
                 continue
-            dynamics = _plan_dynamics(index, inclination, solid_fraction, b_over_dmax, n_slits, seed, TAIL_S)
+            dynamics = _plan_dynamics(index, inclination, solid_fraction, b_over_dmax, n_slits, seed, TAIL_S,
+                                      conditions)
             logs = _plan_logs(index, seed, dynamics["front"].arrival_time_s)
-            trigger_pulse_s, video = _plan_trigger_and_video(index, seed, dynamics)
+            trigger_pulse_s, video = _plan_trigger_and_video(index, seed, dynamics, conditions)
             plans.append(RunPlan(
                 index=index,
                 run_id=run_id_for(inclination, solid_fraction, b_over_dmax),
@@ -847,12 +861,17 @@ def video_truth_entry(plan: RunPlan, video_noise_scale: float = 1.0) -> dict[str
             "lamp_rule": "backdrop and material scale with (1 + a sinc(f T) cos(2 pi f t + phase)) (1 + r (t - t_cam0)); "
                          "the LED does not",
         },
+        **({"shake": {
+            "amplitude_px": camera.shake_px, "hz": camera.shake_hz, "phase_rad": list(camera.shake_phase_rad),
+            "rule": "frame at DAQ time t shifted by (A (sin(w tau + p_u) - sin p_u), 0.6 A (sin(1.37 w tau + p_v) - "
+                    "sin p_v)) px, tau = t - t_cam0, w = 2 pi hz: frame 0 is where the markers were measured",
+        }} if camera.shake_px > 0 else {}),
         "frames": {key: value.tolist() for key, value in frames.items()},
     }
 
 
 def campaign_truth(plans: list[RunPlan], seed: int, noise_scale: float, video: bool = True,
-                   video_noise_scale: float = 1.0) -> dict[str, Any]:
+                   video_noise_scale: float = 1.0, conditions: Conditions | None = None) -> dict[str, Any]:
     """The truth.json document for the given runs."""
     return {
         "schema": TRUTH_SCHEMA,
@@ -861,6 +880,7 @@ def campaign_truth(plans: list[RunPlan], seed: int, noise_scale: float, video: b
         "g_m_s2": G_M_S2,
         "noise_scale": float(noise_scale),
         **({"video_noise_scale": float(video_noise_scale)} if video else {}),
+        **({"conditions": conditions.truth()} if conditions is not None else {}),
         "conventions": {
             "time": "true time t, s: t = 0 at the gate opening, which is the trigger's rising step; in every "
                     "log the step falls midway between two samples (the interpolated 50 % crossing is t = 0); the "
@@ -1155,6 +1175,7 @@ def write_example_campaign(
     video: bool = True,
     video_noise_scale: float = 1.0,
     progress: Callable[[str], None] | None = None,
+    conditions: Conditions | None = None,
 ) -> dict[str, Any]:
     """Write the example campaign and its truth.json; return the truth.
 
@@ -1179,6 +1200,10 @@ def write_example_campaign(
         trips background models on the MJPG writer's artefacts rather than on the flow.
     progress : callable, optional
         Called with a line of text after each run is written.
+    conditions : Conditions, optional
+        Harder footage (:func:`pipeline.synthetic.conditions.draw_conditions`: gradual bores,
+        deep surge heads, strong deceleration, camera shake, wet or low-contrast flows) for
+        every run; recorded in truth.json. Default: the example's.
 
     Returns
     -------
@@ -1201,11 +1226,11 @@ def write_example_campaign(
         raise ExampleDirectoryError(f"{directory} exists and is not a folder")
     if directory.exists():
         _check_target(directory)
-    plans = plan_campaign(seed, runs)
+    plans = plan_campaign(seed, runs, conditions)
     if directory.exists():
         _clear_earlier_example(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    truth = campaign_truth(plans, seed, noise_scale, video, video_noise_scale)
+    truth = campaign_truth(plans, seed, noise_scale, video, video_noise_scale, conditions)
     # truth.json first: it marks the folder as an example, so an interrupted write is replaced
     (directory / "truth.json").write_text(json.dumps(truth, indent=2) + "\n", encoding="utf-8", newline="\n")
     (directory / "campaign.toml").write_text(campaign_toml(), encoding="utf-8", newline="\n")

@@ -313,6 +313,11 @@ class Camera:
         Slow relative drift of the lamp brightness (warming up).
     noise_dn : float, DN
         Standard deviation of the Gaussian sensor noise on the 8-bit scale.
+    shake_px : float, px
+        Amplitude of a slow camera shake (:func:`shake_offsets`); 0 for a still camera.
+    shake_hz : float, Hz
+    shake_phase_rad : tuple of float, rad
+        Phases of the shake's u and v components.
     """
 
     width_px: int
@@ -330,6 +335,9 @@ class Camera:
     flicker_phase_rad: float = 0.0
     illumination_drift_per_s: float = 0.0
     noise_dn: float = 2.0
+    shake_px: float = 0.0
+    shake_hz: float = 0.0
+    shake_phase_rad: tuple[float, float] = (0.0, 0.0)
 
     @property
     def fps_true(self) -> float:
@@ -353,6 +361,17 @@ class Camera:
 def frame_times(camera: Camera) -> np.ndarray:
     """DAQ time of each frame's mid-exposure, s: ``t0 + k / (fps (1 + drift))``."""
     return camera.t0_s + np.arange(camera.n_frames) / camera.fps_true
+
+
+def shake_offsets(t: np.ndarray, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """Image shift of each exposure from a shaking camera, px (u, v): the whole scene moves by
+    ``A (sin(w tau + p_u) - sin p_u)`` along u and ``0.6 A (sin(1.37 w tau + p_v) - sin p_v)``
+    along v, tau = t - t0, w = 2 pi shake_hz. Frame 0 is unshifted: its pixels are where the
+    markers were measured (as a lab clicks them on the first frame)."""
+    tau = np.asarray(t, dtype=float) - camera.t0_s
+    omega, (pu, pv), a = 2.0 * np.pi * camera.shake_hz, camera.shake_phase_rad, camera.shake_px
+    return (a * (np.sin(omega * tau + pu) - np.sin(pu)),
+            0.6 * a * (np.sin(1.37 * omega * tau + pv) - np.sin(pv)))
 
 
 def led_fraction(t: np.ndarray, camera: Camera) -> np.ndarray:
@@ -622,6 +641,10 @@ class FrameRenderer:
         image *= np.float32(self._lamp[k])
         image[self._led_housing] = look.led_off_dn  # the LED is DC-driven: no lamp flicker
         image[self._led_light] = look.led_off_dn + (look.led_on_dn - look.led_off_dn) * self._led[k]
+        if cam.shake_px > 0:  # the whole scene (LED included) moves on the sensor
+            du, dv = shake_offsets(self._times[k], cam)
+            image = cv2.warpAffine(image, np.float32([[1, 0, du], [0, 1, dv]]), (cam.width_px, cam.height_px),
+                                   flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if noise and cam.noise_dn > 0:
             rng = np.random.default_rng(np.random.SeedSequence([*self.seed, 1, k]))
             # Gaussian noise by table lookup of 16-bit uniform integers: a few times faster than
