@@ -103,6 +103,7 @@ def analyse_run_video(manifest: Manifest, channels: dict[str, Channel], *, debug
     }
     if tracks.led is not None:
         arrays["led"] = tracks.led
+    arrays["shift_u_px"], arrays["shift_v_px"] = tracks.shift_px.T  # camera shake, as registered
     info = {
         "source": source.kind, "frames": int(len(t)), "fps": float(video["fps"]),
         "frame_shape": list(source.shape), "cell_m": tracks.cell_m, "px_per_m_station": px_per_m,

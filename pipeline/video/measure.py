@@ -7,7 +7,11 @@ Pure numerics on arrays (README, Reduction definitions); times are DAQ seconds.
   feel the barrier) are fitted by least squares with x_f = a + b t + c t^2; the impact time t_i
   solves x_f(t_i) = x_b and v = b + 2 c t_i, the velocity just before impact. A quadratic, not a
   line, because fronts decelerate on the approach and a line would return the window's mean.
-  Frame-to-frame differences are never used. With fewer than ``MIN_FIT_FRAMES`` frames in the
+  Frame-to-frame differences are never used. The approach ends where the front first stays
+  at the face for ``REACHED_FRAMES`` frames, and frames whose front lies more than
+  ``OUTLIER_SIGMAS`` robust sigmas (at least two cells) off the fitted curve are dropped and
+  the curve fitted again: a single misread frame (a splash, a residual camera shake) neither
+  ends the approach nor bends the fit. With fewer than ``MIN_FIT_FRAMES`` frames in the
   window v is not measured (flag ``no_velocity``).
 * **h**: the maximum of the (5-frame median filtered) depth at the station before the reflected
   shock reaches it. The shock is the first record after impact that exceeds by ``SHOCK_RISE``
@@ -37,6 +41,10 @@ from scipy.ndimage import median_filter
 FIT_FAR_M = 0.40
 FIT_NEAR_M = 0.02
 MIN_FIT_FRAMES = 6
+#: The front has reached the face once it stays there this many frames.
+REACHED_FRAMES = 3
+#: A front this many robust sigmas off the fitted approach is a misread frame.
+OUTLIER_SIGMAS = 4.0
 SHOCK_RISE = 0.10
 #: The foot of a slow rise: the last record at most this much above the pre-impact depth.
 FOOT_RISE = 0.02
@@ -65,18 +73,24 @@ def frontal_velocity(t: np.ndarray, x_front: np.ndarray, x_barrier: float, cell_
                      clock_rel_u: float = 0.0) -> tuple[float, float, float, tuple[float, float], int]:
     """v at impact from a quadratic fit over the window; returns (v, u_v, t_impact, window, n)."""
     ok = np.isfinite(x_front) & (x_front >= x_barrier - FIT_FAR_M) & (x_front <= x_barrier - FIT_NEAR_M)
-    # only the approach: frames before the front first reaches the face
-    reached = np.flatnonzero(np.isfinite(x_front) & (x_front > x_barrier - FIT_NEAR_M))
-    if reached.size:
-        ok[reached[0]:] = False
+    # only the approach: frames before the front reaches the face and stays there
+    at_face = np.isfinite(x_front) & (x_front > x_barrier - FIT_NEAR_M)
+    stays = np.convolve(at_face.astype(int), np.ones(REACHED_FRAMES, int), mode="valid") == REACHED_FRAMES
+    if stays.any():
+        ok[int(np.argmax(stays)):] = False
+    if int(ok.sum()) < MIN_FIT_FRAMES:
+        return np.nan, np.nan, np.nan, (np.nan, np.nan), int(ok.sum())
+    for attempt in range(4):  # fit; drop misread frames and fit again (at most three times)
+        tt, xx = t[ok], x_front[ok]
+        t_ref = tt[-1]  # centre the time axis for a well-conditioned fit
+        design = np.vander(tt - t_ref, 3)  # columns: tau^2, tau, 1
+        coef, *_ = np.linalg.lstsq(design, xx, rcond=None)
+        resid = xx - design @ coef
+        outliers = np.abs(resid) > max(OUTLIER_SIGMAS * _robust_sigma(resid), 2.0 * cell_m)
+        if attempt == 3 or not outliers.any() or int(ok.sum() - outliers.sum()) < MIN_FIT_FRAMES:
+            break
+        ok[np.flatnonzero(ok)[outliers]] = False
     n = int(ok.sum())
-    if n < MIN_FIT_FRAMES:
-        return np.nan, np.nan, np.nan, (np.nan, np.nan), n
-    tt, xx = t[ok], x_front[ok]
-    t_ref = tt[-1]  # centre the time axis for a well-conditioned fit
-    design = np.vander(tt - t_ref, 3)  # columns: tau^2, tau, 1
-    coef, *_ = np.linalg.lstsq(design, xx, rcond=None)
-    resid = xx - design @ coef
     sigma2 = max(float(resid @ resid) / max(n - 3, 1), cell_m**2 / 12.0)
     cov = sigma2 * np.linalg.inv(design.T @ design)
     c, b, a = coef

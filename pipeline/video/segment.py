@@ -67,10 +67,16 @@ class BedGrid:
         valid = (u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1)
         return cls(x_m=x, z_m=z, step_m=step_m, map_u=u.astype(np.float32), map_v=v.astype(np.float32), valid=valid)
 
-    def rectify(self, frame: np.ndarray) -> np.ndarray:
-        """The frame resampled on the grid (bilinear), float32."""
+    def rectify(self, frame: np.ndarray, shift_px: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """The frame resampled on the grid (bilinear), float32; ``shift_px`` (du, dv): where the
+        frame's content moved (a shaking camera, :mod:`pipeline.video.register`)."""
         import cv2
 
+        du, dv = shift_px
+        if du or dv:
+            rect = cv2.remap(frame, self.map_u + np.float32(du), self.map_v + np.float32(dv),
+                             interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            return rect.astype(np.float32, copy=False)
         if self._fixed_maps is None:  # OpenCV's fixed-point maps remap about twice as fast
             self._fixed_maps = cv2.convertMaps(self.map_u, self.map_v, cv2.CV_16SC2)
         rect = cv2.remap(frame, *self._fixed_maps, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

@@ -11,10 +11,13 @@ rectified, segmented (:mod:`pipeline.video.segment`) and reduced to
   of the depth station;
 * ``face_height_m``: the largest material height within ``FACE_BAND_M`` upstream of the face;
 * ``quality``: 1 minus the share of foreground that is isolated noise (1 clean);
-* ``led``: the mean grey level of the sync LED's region, when one is given.
+* ``led``: the mean grey level of the sync LED's region, when one is given;
+* ``shift_px``: the frame's shift against the first (camera shake,
+  :mod:`pipeline.video.register`), by which it is rectified and its LED read.
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,6 +26,7 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.video.frames import FrameSource
 from pipeline.video.geometry import BedGeometry
+from pipeline.video.register import FLAG_SHIFT_PX, Stabiliser
 from pipeline.video.segment import (
     BackgroundModel,
     BedGrid,
@@ -51,6 +55,7 @@ class Tracks:
     gain: np.ndarray
     led: np.ndarray | None
     cell_m: float
+    shift_px: np.ndarray | None = None  # (frames, 2): du, dv
     flags: list[str] = field(default_factory=list)
     grid: BedGrid | None = None
 
@@ -106,10 +111,16 @@ def analyse(
 
     rows: list[tuple[float, ...]] = []
     buffered: list[tuple[int, np.ndarray, float]] = []
-    model = None
+    shifts: list[tuple[float, float]] = []
+    model = stabiliser = previous = None  # previous: the last frame's material heights
     for index, frame in source.frames():  # every frame checked by the source: size and depth
-        led = float(frame[led_slice].mean()) if led_slice else np.nan
-        rect = grid.rectify(frame)
+        if stabiliser is None:
+            stabiliser = Stabiliser(frame, geometry, x_view, x_barrier_m, led_roi_px,
+                                    _mask_pixels(mask, geometry) if mask else None)
+        shift = stabiliser.shift(frame, functools.partial(stabiliser.static, grid.x_m, previous))
+        shifts.append(shift)
+        led = _led_level(frame, led_slice, shift) if led_slice else np.nan
+        rect = grid.rectify(frame, shift)
         if model is None:
             buffered.append((index, rect, led))
             if len(buffered) < BACKGROUND_FRAMES:
@@ -121,6 +132,7 @@ def analyse(
         for i, r, lv in pending:
             rows_of_material, gain, quality = model.foreground(r)
             heights = column_heights(rows_of_material, step)
+            previous = heights
             front = _front(grid.x_m, heights, min_run, step)
             depth = float(np.median(surface_heights(r, gain * model.median, rows_of_material, step, station_columns)))
             rows.append((i, front, depth, float(heights[face].max()), quality, gain, lv))
@@ -132,12 +144,41 @@ def analyse(
     tracks = Tracks(
         index=data[:, 0].astype(int), front_x_m=data[:, 1], depth_station_m=data[:, 2], face_height_m=data[:, 3],
         quality=data[:, 4], gain=data[:, 5], led=None if led_slice is None else data[:, 6], cell_m=step,
-        flags=list(source.flags), grid=grid,
+        flags=list(source.flags), grid=grid, shift_px=np.array(shifts, dtype=float).reshape(-1, 2),
     )
+    if np.hypot(*tracks.shift_px.T).max(initial=0.0) >= FLAG_SHIFT_PX:
+        tracks.flags.append("camera_shake")  # registered; the flag says the frames were moved
     # material in the background frames (more than a stray cell or two) means the model is wrong
     if np.any(np.isfinite(tracks.front_x_m[:BACKGROUND_FRAMES])) or np.any(tracks.face_height_m[:BACKGROUND_FRAMES] > 2 * step):
         tracks.flags.append("background_not_empty")
     return tracks
+
+
+def _led_level(frame: np.ndarray, roi: tuple[slice, slice], shift: tuple[float, float]) -> float:
+    """Mean grey level of the LED's region, moved with the frame (to the nearest pixel)."""
+    du, dv = (int(round(s)) for s in shift)
+    rows, cols = roi
+    height, width = rows.stop - rows.start, cols.stop - cols.start
+    v0 = min(max(rows.start + dv, 0), frame.shape[0] - height)  # kept inside the frame
+    u0 = min(max(cols.start + du, 0), frame.shape[1] - width)
+    return float(frame[v0:v0 + height, u0:u0 + width].mean())
+
+
+def _mask_pixels(mask: list[dict], geometry: BedGeometry) -> np.ndarray:
+    """The static mask's polygons as pixels (vertices in bed coordinates mapped to pixels)."""
+    import cv2
+
+    rows, cols = geometry.frame_shape
+    out = np.zeros((rows, cols), np.uint8)
+    for polygon in mask:
+        if "px" in polygon:
+            uv = np.asarray(polygon["px"], float)
+        else:
+            xz = np.asarray(polygon["xz_m"], float)
+            uv = geometry.to_pixel(xz[:, 0], xz[:, 1]).T
+        if uv.ndim == 2 and len(uv) >= 3 and np.isfinite(uv).all():
+            cv2.fillPoly(out, [np.rint(np.clip(uv, -1e5, 1e5)).astype(np.int32)], 1)
+    return cv2.dilate(out, np.ones((5, 5), np.uint8)).astype(bool)
 
 
 def _front(x: np.ndarray, heights: np.ndarray, min_run: int, step: float) -> float:

@@ -1,0 +1,179 @@
+"""Camera shake: each frame registered to the first by a translation found on static pixels.
+
+A camera on a tripod beside a flume shakes a little while the flow passes (the floor and the
+flume vibrate). A pixel or two is enough to break the fixed-camera assumption of the
+background model: the bed line and the markers' edges then show as "material", and heights
+and positions lose their scale. Each frame's shift relative to the first frame (the one the
+markers' pixels were measured on, see the README's Video section) is the peak of a
+partly whitened cross-correlation of the first frame and this one (the cross-power spectrum
+divided by its magnitude to the power :data:`WHITENING`: between plain correlation, whose
+broad peak the window's own shape biases towards zero, and phase correlation, Kuglin & Hines
+1975, whose sharp peak locks to whole pixels), located to a fraction of a pixel by a
+parabola through the logarithms of the peak and its neighbours (a Gaussian peak's exact
+centre). Both frames are seen through the same window of static pixels: those the flow
+cannot have reached (see :class:`Stabiliser`), feathered and times a Hann window. A global
+peak does not depend on the previous frame's shift; OpenCV's iterative ECC alignment, tried
+first, settled up to 0.8 px off once the flow covered the bed line, and
+:func:`cv2.phaseCorrelate`'s centroid up to 0.5 px on MJPG frames. The frame is then
+rectified at the shifted positions
+(:meth:`pipeline.video.segment.BedGrid.rectify`), and the LED is read where it moved.
+
+Shifts below :data:`MIN_SHIFT_PX` are left uncorrected: they move a height by less than a
+fifth of a cell, and a still camera keeps its exact rectification. Until a frame has shifted
+that much, only every :data:`PROBE_EVERY`-th frame is registered (a shake of a few hertz
+shows within a few of them): a still camera costs an eighth of a registration per frame.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from pipeline.video.geometry import BedGeometry
+
+#: Shifts smaller than this are not corrected, px.
+MIN_SHIFT_PX = 0.2
+#: A run whose largest shift reaches this is flagged ``camera_shake``, px.
+FLAG_SHIFT_PX = 0.5
+#: Static pixels keep this far from any pixel that can change, px: ECC's image gradients
+#: reach a pixel or two, and an edge next to the flow (the bed line under it) changes its look.
+CLEARANCE_PX = 3
+#: Room left around the material seen in the previous frame, m: the surface may rise and the
+#: front advance this much in one frame.
+SURFACE_MARGIN_M, FRONT_MARGIN_M = 0.01, 0.05
+#: Beside the view's upstream end and downstream of the barrier the flow is not tracked (it
+#: enters, or passes a slit dam's slits): those pixels above the bed are never used, m.
+EDGE_M = 0.02
+#: Fewest static pixels for a registration (fewer: the previous frame's shift is kept).
+MIN_STATIC_PIXELS = 2000
+#: Feathering of the static window's edges, px (Gaussian sigma).
+FEATHER_PX = 2.0
+#: Smoothing of both frames before correlating, px (Gaussian sigma): sensor noise and JPEG
+#: block edges, which are fixed on the sensor, out.
+SMOOTH_PX = 1.0
+#: The exponent of the spectrum's magnitude the cross-power spectrum is divided by.
+WHITENING = 0.8
+#: While no frame has shifted by MIN_SHIFT_PX, frames are registered at this interval.
+PROBE_EVERY = 8
+#: Largest shift searched, px.
+MAX_SHIFT_PX = 20
+
+
+class Stabiliser:
+    """The shift of each frame against the first (module docstring).
+
+    Static pixels: all but those that can change, with ``CLEARANCE_PX`` to spare: the material
+    the previous frame showed (``SURFACE_MARGIN_M`` above its surface, ``FRONT_MARGIN_M``
+    either side along x; up to ``SURFACE_MARGIN_M`` wherever material has been), the strips above the bed beside the view's upstream end and
+    downstream of the barrier (``EDGE_M``), the sync LED and the static mask.
+
+    Parameters
+    ----------
+    first : ndarray
+        The first frame (2-D, 8 or 16 bit).
+    geometry : BedGeometry
+    x_view : (float, float), m
+        The analysed stretch of bed.
+    x_barrier_m : float, m
+    led_roi_px : list of int, optional
+    masked_px : ndarray of bool, optional
+        The user's static mask in pixels (never used: a reflection may flicker).
+    """
+
+    def __init__(self, first: np.ndarray, geometry: BedGeometry, x_view: tuple[float, float],
+                 x_barrier_m: float, led_roi_px: list[int] | None = None, masked_px: np.ndarray | None = None):
+        import cv2
+
+        self._cv2 = cv2
+        rows, cols = geometry.frame_shape
+        v, u = np.mgrid[0:rows, 0:cols]
+        x, z = geometry.to_bed(u, v)
+        self._x, self._z = x.astype(np.float32), z.astype(np.float32)
+        above = z > 0.0
+        changing = above & ((x < x_view[0] + EDGE_M) | (x > x_barrier_m + EDGE_M))
+        if led_roi_px is not None:
+            lu, lv, lw, lh = led_roi_px
+            changing[lv:lv + lh, lu:lu + lw] = True
+        if masked_px is not None:
+            changing |= masked_px
+        self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * CLEARANCE_PX + 1,) * 2)
+        self._changing, self._above = changing, above
+        self._template = cv2.GaussianBlur(first.astype(np.float32), (0, 0), SMOOTH_PX)
+        self._hann = cv2.createHanningWindow((cols, rows), cv2.CV_32F)
+        self._shift = (0.0, 0.0)
+        self._seen = 0  # frames offered
+        self.shaking = False  # a frame has shifted by MIN_SHIFT_PX: register every frame
+        self._reached = -np.inf  # the most downstream x material has reached, m
+        self.failures = 0
+
+    def static(self, x_m: np.ndarray | None = None, heights_m: np.ndarray | None = None) -> np.ndarray:
+        """The static pixels (uint8) given the material heights of the previous frame."""
+        changing = self._changing
+        if heights_m is not None and heights_m.size and heights_m.max() > 0:
+            from scipy.ndimage import maximum_filter1d
+
+            # where the flow has passed, a film too thin to be seen may be left on the bed
+            self._reached = max(self._reached, float(x_m[np.flatnonzero(heights_m > 0)[-1]]))
+            step = float(x_m[1] - x_m[0]) if x_m.size > 1 else FRONT_MARGIN_M
+            reach = maximum_filter1d(heights_m, size=2 * int(FRONT_MARGIN_M / step) + 1, mode="nearest")
+            reach = np.where((reach > 0) | (x_m <= self._reached), reach + SURFACE_MARGIN_M, 0.0)
+            surface = np.interp(self._x, x_m, reach, left=reach[0], right=reach[-1])
+            changing = changing | (self._above & (self._z < surface))
+        return (self._cv2.dilate(changing.view(np.uint8), self._kernel) == 0).view(np.uint8)
+
+    def shift(self, frame: np.ndarray, static: Callable[[], np.ndarray]) -> tuple[float, float]:
+        """(du, dv), px: the frame shows the first frame's content moved by this much; (0, 0)
+        when the shift is below :data:`MIN_SHIFT_PX`. Where no shift can be found (too few
+        static pixels, a peak at the search's edge) the previous frame's is kept.
+
+        ``static()`` gives the frame's static pixels (:meth:`static`), asked for only when the
+        frame is registered."""
+        cv2 = self._cv2
+        self._seen += 1
+        if not self.shaking and (self._seen - 1) % PROBE_EVERY:
+            return 0.0, 0.0
+        static = static()
+        usable = static.view(bool)
+        if int(np.count_nonzero(usable)) >= MIN_STATIC_PIXELS:
+            image = cv2.GaussianBlur(frame.astype(np.float32), (0, 0), SMOOTH_PX)
+            window = cv2.GaussianBlur(static.astype(np.float32), (0, 0), FEATHER_PX) * self._hann
+            a = (self._template - float(self._template[usable].mean())) * window
+            b = (image - float(image[usable].mean())) * window
+            found = _correlation_peak(a, b)
+            if found is not None:
+                self._shift = found
+            else:
+                self.failures += 1
+        else:
+            self.failures += 1
+        du, dv = self._shift
+        if np.hypot(du, dv) < MIN_SHIFT_PX:
+            return 0.0, 0.0
+        self.shaking = True
+        return du, dv
+
+
+def _correlation_peak(a: np.ndarray, b: np.ndarray) -> tuple[float, float] | None:
+    """The shift of ``b`` against ``a`` at the whitened cross-correlation's peak (module
+    docstring), or None when the peak lies beyond :data:`MAX_SHIFT_PX` or is not a peak."""
+    spectrum = np.fft.rfft2(b) * np.conj(np.fft.rfft2(a))
+    spectrum /= np.abs(spectrum) ** WHITENING + 1e-12
+    c = np.fft.irfft2(spectrum, s=a.shape)
+    c = np.fft.fftshift(c)  # zero shift at the centre
+    rows, cols = c.shape
+    r0, c0 = rows // 2, cols // 2
+    lo_r, lo_c = max(r0 - MAX_SHIFT_PX, 1), max(c0 - MAX_SHIFT_PX, 1)
+    part = c[lo_r:min(r0 + MAX_SHIFT_PX + 1, rows - 1), lo_c:min(c0 + MAX_SHIFT_PX + 1, cols - 1)]
+    i, j = np.unravel_index(int(np.argmax(part)), part.shape)
+    i, j = i + lo_r, j + lo_c
+    if i in (lo_r, lo_r + part.shape[0] - 1) or j in (lo_c, lo_c + part.shape[1] - 1):
+        return None  # at the edge of the search: no match within it
+    peak = c[i - 1:i + 2, j - 1:j + 2]
+    if not peak[1, 1] > 0 or not (peak > 0).all():
+        return None
+    ln = np.log(peak)
+    offsets = []
+    for minus, centre, plus in ((ln[1, 0], ln[1, 1], ln[1, 2]), (ln[0, 1], ln[1, 1], ln[2, 1])):
+        curvature = minus - 2.0 * centre + plus
+        offsets.append(0.5 * (minus - plus) / curvature if curvature < 0 else 0.0)
+    return float(j - c0 + offsets[0]), float(i - r0 + offsets[1])
