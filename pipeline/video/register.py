@@ -20,7 +20,7 @@ rectified at the shifted positions
 
 Shifts below :data:`MIN_SHIFT_PX` are left uncorrected: they move a height by less than a
 fifth of a cell, and a still camera keeps its exact rectification. Until a frame has shifted
-that much, only every :data:`PROBE_EVERY`-th frame is registered (a shake of a few hertz
+that much, only every :data:`PROBE_EVERY`-th frame after the background frames is registered (a shake of a few hertz
 shows within a few of them): a still camera costs an eighth of a registration per frame.
 """
 from __future__ import annotations
@@ -78,10 +78,13 @@ class Stabiliser:
     led_roi_px : list of int, optional
     masked_px : ndarray of bool, optional
         The user's static mask in pixels (never used: a reflection may flicker).
+    every_first : int
+        Frames registered whatever their shift (those the background model is built from).
     """
 
     def __init__(self, first: np.ndarray, geometry: BedGeometry, x_view: tuple[float, float],
-                 x_barrier_m: float, led_roi_px: list[int] | None = None, masked_px: np.ndarray | None = None):
+                 x_barrier_m: float, led_roi_px: list[int] | None = None, masked_px: np.ndarray | None = None,
+                 every_first: int = 0):
         import cv2
 
         self._cv2 = cv2
@@ -101,7 +104,7 @@ class Stabiliser:
         self._template = cv2.GaussianBlur(first.astype(np.float32), (0, 0), SMOOTH_PX)
         self._hann = cv2.createHanningWindow((cols, rows), cv2.CV_32F)
         self._shift = (0.0, 0.0)
-        self._seen = 0  # frames offered
+        self._seen, self._every_first = 0, every_first  # frames offered; registered in any case
         self.shaking = False  # a frame has shifted by MIN_SHIFT_PX: register every frame
         self._reached = -np.inf  # the most downstream x material has reached, m
         self.failures = 0
@@ -130,7 +133,7 @@ class Stabiliser:
         frame is registered."""
         cv2 = self._cv2
         self._seen += 1
-        if not self.shaking and (self._seen - 1) % PROBE_EVERY:
+        if not self.shaking and self._seen > self._every_first and (self._seen - 1) % PROBE_EVERY:
             return 0.0, 0.0
         static = static()
         usable = static.view(bool)

@@ -116,7 +116,7 @@ def analyse(
     for index, frame in source.frames():  # every frame checked by the source: size and depth
         if stabiliser is None:
             stabiliser = Stabiliser(frame, geometry, x_view, x_barrier_m, led_roi_px,
-                                    _mask_pixels(mask, geometry) if mask else None)
+                                    _mask_pixels(mask, geometry) if mask else None, BACKGROUND_FRAMES)
         shift = stabiliser.shift(frame, functools.partial(stabiliser.static, grid.x_m, previous))
         shifts.append(shift)
         led = _led_level(frame, led_slice, shift) if led_slice else np.nan
