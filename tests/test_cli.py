@@ -119,11 +119,17 @@ def test_a_ctrl_c_dropped_in_a_finalizer_still_ends_the_command(tmp_path, capsys
 
     out = tmp_path / "out"
     out.mkdir()
-    assert run_handler(argparse.Namespace(command="ingest", out=out), handler) == 130
+    # Ctrl-C as on a terminal (a test run started in the background inherits it ignored)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        code = run_handler(argparse.Namespace(command="ingest", out=out), handler)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert code == 130
     assert after == ["the finalizer returned"]
     err = capsys.readouterr().err
     assert err == "pipeline ingest: interrupted; outputs are intact; rerun to continue\n", err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert run_handler(argparse.Namespace(command="ingest", out=out), lambda args: 0) == 0  # forgotten
 
 
