@@ -13,7 +13,12 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    cells that look like background (two passes), absorbs mains flicker and slow drifts of the
    lighting before differencing.
 4. **Foreground**: |frame - gain x background| > ``K_SIGMA`` x sigma (the material may be darker or
-   brighter than the wall), then a morphological closing (gaps in the grain texture); in each
+   brighter than the wall) plus, for a shaking camera, ``JITTER_PX`` x the first frame's
+   gradient in pixels, rectified like a frame (the difference a residual misregistration of
+   that much makes at an edge, such as the bed line just below the grid's first row:
+   registration, :mod:`pipeline.video.register`, leaves up to a few tenths of a pixel on
+   compressed frames); a cell where that allowance exceeds the noise threshold (an edge's
+   cell) cannot tell material from jitter and is treated as a masked cell (step 5), then a morphological closing (gaps in the grain texture); in each
    x column only the foreground that reaches down unbroken to the bed is kept: seen from the
    side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
 5. **Static mask** (``video.mask``, :func:`mask_cells`): cells of polygons the user drew over
@@ -40,6 +45,8 @@ K_SIGMA = 5.0
 SIGMA_FLOOR = 0.75
 #: cells over which the per-cell noise estimate is smoothed (a local median)
 NOISE_WINDOW = 9
+#: residual misregistration of a shaking camera's frames allowed for at edges, px
+JITTER_PX = 0.6
 #: cells sampled (evenly) for a frame's illumination gain
 GAIN_SAMPLES = 2000
 
@@ -96,13 +103,10 @@ class BackgroundModel:
 
     def __init__(self, frames: list[np.ndarray], valid: np.ndarray, grey_scale: float = 1.0,
                  masked: np.ndarray | None = None):
+        self._mask_rows, self._masked = np.array([], dtype=int), None
         if masked is not None and masked.any():
             valid = valid & ~masked  # never foreground, never in the gain
-            # rows holding masked cells, top down, below the sentinel row (see foreground)
-            self._mask_rows = np.flatnonzero(masked[:-1].any(axis=1))[::-1]
-            self._masked = masked
-        else:
-            self._mask_rows, self._masked = np.array([], dtype=int), None
+            self._set_masked(masked)
         stack = np.stack(frames)
         self.median = np.median(stack, axis=0)
         mad = np.median(np.abs(stack - self.median), axis=0)
@@ -113,6 +117,7 @@ class BackgroundModel:
         self.median = self.median.astype(np.float32)
         # cells outside the frame never count: their threshold is infinite
         self.threshold = np.where(valid, K_SIGMA * self.sigma, np.inf).astype(np.float32)
+        self._jitter_threshold = None  # the threshold for registered frames (made when needed)
         self.valid = valid
         self._valid_count = int(np.count_nonzero(valid))
         self._closing = None
@@ -124,6 +129,11 @@ class BackgroundModel:
         self._sub_threshold = self.threshold[self._sub][usable]
         self._sub_usable = usable
 
+    def _set_masked(self, masked: np.ndarray) -> None:
+        # rows holding masked cells, top down, below the sentinel row (see foreground)
+        self._mask_rows = np.flatnonzero(masked[:-1].any(axis=1))[::-1]
+        self._masked = masked
+
     def gain(self, rect: np.ndarray) -> float:
         """Global illumination factor of a frame relative to the background (robust, 2 passes)."""
         frame = rect[self._sub][self._sub_usable]
@@ -132,6 +142,19 @@ class BackgroundModel:
         quiet = np.abs(frame - g * self._sub_median) < self._sub_threshold
         return float(np.median(ratio[quiet])) if quiet.any() else g
 
+    def allow_jitter(self, edges: np.ndarray) -> None:
+        """From now on, frames are registered: allow for their residual misregistration at
+        edges (module docstring, step 4). ``edges``: the first frame's gradient magnitude in
+        grey levels per pixel, rectified on the grid (:func:`pixel_gradient`)."""
+        jitter = np.float32(JITTER_PX) * edges
+        self._jitter_threshold = (self.threshold + jitter).astype(np.float32)
+        undecided = self.valid & (jitter > self.threshold)  # an edge's cell: it takes the state above
+        self._set_masked(undecided if self._masked is None else (self._masked | undecided))
+
+    @property
+    def jitter_allowed(self) -> bool:
+        return self._jitter_threshold is not None
+
     def foreground(self, rect: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Bed material of a rectified frame: per column, the number of cells of material
         reaching down unbroken to the bed; the frame's illumination gain; and a quality in
@@ -139,7 +162,8 @@ class BackgroundModel:
         import cv2
 
         g = self.gain(rect)
-        raw = (cv2.absdiff(rect, g * self.median) > self.threshold).view(np.uint8)
+        threshold = self.threshold if self._jitter_threshold is None else self._jitter_threshold
+        raw = (cv2.absdiff(rect, g * self.median) > threshold).view(np.uint8)
         # closing fills the gaps of the grain texture; no opening: it would erase the thin jet
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
         if self._closing is None:
@@ -156,6 +180,16 @@ class BackgroundModel:
         total, kept = cv2.countNonZero(closed), int(rows.sum())
         reference = max(total, 0.01 * self._valid_count)
         return rows, g, float(1.0 - (total - kept) / reference)
+
+
+def pixel_gradient(frame: np.ndarray) -> np.ndarray:
+    """Gradient magnitude of a frame, grey levels per pixel (Sobel, float32)."""
+    import cv2
+
+    image = frame.astype(np.float32)
+    gu = cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gv = cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    return cv2.magnitude(gu, gv)
 
 
 def mask_cells(grid: BedGrid, polygons: list[dict], frame_shape: tuple[int, int], *,

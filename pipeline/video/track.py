@@ -33,6 +33,7 @@ from pipeline.video.segment import (
     column_heights,
     mask_cells,
     material_mask,
+    pixel_gradient,
     surface_heights,
 )
 
@@ -115,6 +116,7 @@ def analyse(
     model = stabiliser = previous = None  # previous: the last frame's material heights
     for index, frame in source.frames():  # every frame checked by the source: size and depth
         if stabiliser is None:
+            first = frame
             stabiliser = Stabiliser(frame, geometry, x_view, x_barrier_m, led_roi_px,
                                     _mask_pixels(mask, geometry) if mask else None, BACKGROUND_FRAMES)
         shift = stabiliser.shift(frame, functools.partial(stabiliser.static, grid.x_m, previous))
@@ -130,6 +132,8 @@ def analyse(
         else:
             pending = [(index, rect, led)]
         for i, r, lv in pending:
+            if stabiliser.shaking and not model.jitter_allowed:
+                model.allow_jitter(grid.rectify(pixel_gradient(first)))
             rows_of_material, gain, quality = model.foreground(r)
             heights = column_heights(rows_of_material, step)
             previous = heights

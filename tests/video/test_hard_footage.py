@@ -2,7 +2,7 @@
 the generator's exact truth: gradual bores, surge heads deeper than their bodies, strongly
 decelerating fronts; the registration of a shaking camera; single misread frames.
 
-The seeds of the end-to-end test were kept out of development (developed on seeds 1-7)."""
+The seeds of the end-to-end tests were kept out of development (developed on seeds 1-7)."""
 from dataclasses import replace
 
 import numpy as np
@@ -25,6 +25,7 @@ from pipeline.video.measure import frontal_velocity
 from pipeline.video.register import MIN_SHIFT_PX, Stabiliser
 
 HELD_OUT = (101, 104, 107)  # an MJPG, a 16-bit TIFF folder and an MJPG run
+SHAKEN = (201, 204, 207)  # two MJPG runs and a PNG folder, shaking by 0.8, 2.1 and 2.4 px
 
 
 def _flow_only(seed: int) -> Conditions:
@@ -34,22 +35,39 @@ def _flow_only(seed: int) -> Conditions:
                       deceleration_m_s2=c.deceleration_m_s2)
 
 
-@pytest.mark.parametrize("seed", HELD_OUT)
-def test_gradual_bores_deep_heads_and_deceleration_within_tolerance(tmp_path, seed):
+def _analysed(tmp_path, seed: int, conditions: Conditions):
     run = campaign_run_ids()[seed % 12]
-    conditions = _flow_only(seed)
-    assert conditions.shock_rise_s >= 0.05  # the bore rises over 10 frames or more
     truth = write_example_campaign(tmp_path, seed=seed, runs=[run], conditions=conditions)
-    assert truth["conditions"]["shock_rise_s"] == conditions.shock_rise_s
-    expected = truth["runs"][run]
+    assert truth["conditions"] == conditions.truth()  # recorded with the truth
     manifest = load_run_manifest(tmp_path / run, tmp_path)
     _, channels, _, _ = read_and_calibrate(manifest)
-    result = analyse_run_video(manifest, channels)
+    return analyse_run_video(manifest, channels), truth["runs"][run]
+
+
+def _within_tolerances(result, expected) -> None:
     m, cell = result.measurements, result.info["cell_m"]
     assert m.velocity_m_s == pytest.approx(expected["velocity_m_s"], rel=0.02)
-    assert abs(m.depth_m - expected["depth_m"]) <= 0.03 * expected["depth_m"] + cell
+    assert abs(m.depth_m - expected["depth_m"]) <= 0.03 * expected["depth_m"] + cell  # 3 % + one pixel
     assert m.runup_m == pytest.approx(expected["runup_m"], rel=0.05)
+
+
+@pytest.mark.parametrize("seed", HELD_OUT)
+def test_gradual_bores_deep_heads_and_deceleration_within_tolerance(tmp_path, seed):
+    conditions = _flow_only(seed)
+    assert conditions.shock_rise_s >= 0.05  # the bore rises over 10 frames or more
+    result, expected = _analysed(tmp_path, seed, conditions)
+    _within_tolerances(result, expected)
     assert "no_shock_detected" not in result.flags and "camera_shake" not in result.flags
+
+
+@pytest.mark.parametrize("seed", SHAKEN)
+def test_a_shaking_camera_measures_within_tolerance(tmp_path, seed):
+    c = draw_conditions(seed)
+    result, expected = _analysed(tmp_path, seed, replace(Conditions(), shake_px=c.shake_px, shake_hz=c.shake_hz,
+                                                         shake_phase_rad=c.shake_phase_rad))
+    _within_tolerances(result, expected)
+    assert "camera_shake" in result.flags
+    assert np.abs(result.tracks["shift_u_px"]).max() > 0.5  # the shifts are stored as tracks
 
 
 def _shaky_renderer(seed: int, shake: bool = True):
