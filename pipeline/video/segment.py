@@ -17,8 +17,8 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    gradient in pixels, rectified like a frame (the difference a residual misregistration of
    that much makes at an edge, such as the bed line just below the grid's first row:
    registration, :mod:`pipeline.video.register`, leaves up to a few tenths of a pixel on
-   compressed frames); a cell where that allowance exceeds the noise threshold (an edge's
-   cell) cannot tell material from jitter and is treated as a masked cell (step 5), then a morphological closing (gaps in the grain texture); in each
+   compressed frames); a cell where that allowance exceeds half the noise threshold (an
+   edge's cell) cannot tell material from jitter and is treated as a masked cell (step 5), then a morphological closing (gaps in the grain texture); in each
    x column only the foreground that reaches down unbroken to the bed is kept: seen from the
    side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
 5. **Static mask** (``video.mask``, :func:`mask_cells`): cells of polygons the user drew over
@@ -47,6 +47,9 @@ SIGMA_FLOOR = 0.75
 NOISE_WINDOW = 9
 #: residual misregistration of a shaking camera's frames allowed for at edges, px
 JITTER_PX = 0.6
+#: a cell whose jitter allowance exceeds this share of its noise threshold cannot tell material
+#: from jitter (an edge's cell): it takes the state of the nearest cell above that can
+UNDECIDED = 0.5
 #: cells sampled (evenly) for a frame's illumination gain
 GAIN_SAMPLES = 2000
 
@@ -148,7 +151,7 @@ class BackgroundModel:
         grey levels per pixel, rectified on the grid (:func:`pixel_gradient`)."""
         jitter = np.float32(JITTER_PX) * edges
         self._jitter_threshold = (self.threshold + jitter).astype(np.float32)
-        undecided = self.valid & (jitter > self.threshold)  # an edge's cell: it takes the state above
+        undecided = self.valid & (jitter > UNDECIDED * self.threshold)  # an edge's cell: it takes the state above
         self._set_masked(undecided if self._masked is None else (self._masked | undecided))
 
     @property
@@ -168,9 +171,13 @@ class BackgroundModel:
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
         if self._closing is None:
             self._closing = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+        # top down, a masked cell is what the cell above it is: before the closing (whose gaps
+        # it fills should not open at a masked band) and after it
+        for i in self._mask_rows:
+            np.copyto(raw[i], raw[i + 1], where=self._masked[i])
         closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, self._closing)
         closed[-1] = 0  # a sentinel: every column has a first empty cell
-        for i in self._mask_rows:  # top down: a masked cell is what the cell above it is
+        for i in self._mask_rows:
             np.copyto(closed[i], closed[i + 1], where=self._masked[i])
         # bed material: in each column, the foreground that reaches down, unbroken, to the bed
         # (a side view of a flow on a bed); anything above a gap is a splash or noise
