@@ -26,6 +26,7 @@ from pipeline.video.register import MIN_SHIFT_PX, Stabiliser
 
 HELD_OUT = (101, 104, 107)  # an MJPG, a 16-bit TIFF folder and an MJPG run
 SHAKEN = (201, 204, 207)  # two MJPG runs and a PNG folder, shaking by 0.8, 2.1 and 2.4 px
+WET = (303, 305, 306)  # the first wet flows of the final check's seeds, every condition at once
 
 
 def _flow_only(seed: int) -> Conditions:
@@ -33,6 +34,14 @@ def _flow_only(seed: int) -> Conditions:
     c = draw_conditions(seed)
     return Conditions(shock_rise_s=c.shock_rise_s, surge_exponent=c.surge_exponent,
                       deceleration_m_s2=c.deceleration_m_s2)
+
+
+@pytest.mark.parametrize("seed", WET)
+def test_a_wet_flow_on_a_shaking_camera_with_a_gradual_bore_within_tolerance(tmp_path, seed):
+    conditions = draw_conditions(seed)
+    assert conditions.appearance == "wet" and conditions.shake_px > 0.5 and conditions.shock_rise_s >= 0.05
+    result, expected = _analysed(tmp_path, seed, conditions)
+    _within_tolerances(result, expected)
 
 
 def _analysed(tmp_path, seed: int, conditions: Conditions):
