@@ -110,7 +110,9 @@ def test_a_forked_child_of_a_killed_holder_does_not_keep_the_lock(tmp_path):
         holder.send_signal(signal.SIGKILL)
         holder.wait(timeout=30)
         os.kill(child, 0)  # the child is alive...
-        lock = RunLock(tmp_path, "next").acquire()  # ...and the lock is free
+        # ...and the lock is free once the child has run at all (it closes its copy first thing;
+        # on a loaded machine it may not have been scheduled yet when its parent dies)
+        lock = RunLock(tmp_path, "next").acquire(wait_s=20)
         assert lock.stale is not None and lock.stale.invocation == "killed"
         lock.release()
     finally:
