@@ -13,14 +13,18 @@ Method (chosen because the camera is fixed and the flume is empty before the flo
    cells that look like background (two passes), absorbs mains flicker and slow drifts of the
    lighting before differencing.
 4. **Foreground**: |frame - gain x background| > ``K_SIGMA`` x sigma (the material may be darker or
-   brighter than the wall) plus, for a shaking camera, ``JITTER_PX`` x the first frame's
-   gradient in pixels, rectified like a frame (the difference a residual misregistration of
-   that much makes at an edge, such as the bed line just below the grid's first row:
-   registration, :mod:`pipeline.video.register`, leaves up to a few tenths of a pixel on
-   compressed frames); a cell where that allowance exceeds half the noise threshold (an
-   edge's cell) cannot tell material from jitter and is treated as a masked cell (step 5), then a morphological closing (gaps in the grain texture); in each
-   x column only the foreground that reaches down unbroken to the bed is kept: seen from the
-   side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
+   brighter than the wall); or, for a faint flow (a wet or dim flow a few sigmas from the wall),
+   the 3x3 mean of the signed difference beyond half that threshold (nine cells average to
+   about half a cell's noise) with the cell itself beyond ``WEAK_K`` sigma on the same side,
+   where no clearly seen flow is beside it. For a shaking camera each threshold is raised by
+   ``JITTER_PX`` x the first frame's gradient in pixels, rectified like a frame (the
+   difference a residual misregistration of that much makes at an edge, such as the bed line
+   just below the grid's first row: registration, :mod:`pipeline.video.register`, leaves up
+   to a few tenths of a pixel on compressed frames), and a cell where that allowance exceeds
+   half the noise threshold (an edge's cell) cannot tell material from jitter: it is treated
+   as a masked cell (step 5). Then a morphological closing (gaps in the grain texture); in
+   each x column only the foreground that reaches down unbroken to the bed is kept: seen from
+   the side, a flow on a bed stands on the bed, and noise or splashes above a gap do not.
 5. **Static mask** (``video.mask``, :func:`mask_cells`): cells of polygons the user drew over
    the barrier, a reflection or a ruler are never foreground and are left out of the
    illumination gain. A masked band does not cut a column, though: a masked cell takes the
@@ -41,6 +45,8 @@ from pipeline.video.geometry import BedGeometry
 
 #: a cell is foreground when it differs from the background by more than this many sigmas
 K_SIGMA = 5.0
+#: a faint flow's cell (step 4) differs from the background by more than this many sigmas
+WEAK_K = 3.0
 #: sigma floor, grey levels (8-bit scale): a perfectly quiet camera still quantises
 SIGMA_FLOOR = 0.75
 #: cells over which the per-cell noise estimate is smoothed (a local median)
@@ -121,6 +127,7 @@ class BackgroundModel:
         # cells outside the frame never count: their threshold is infinite
         self.threshold = np.where(valid, K_SIGMA * self.sigma, np.inf).astype(np.float32)
         self._jitter_threshold = None  # the threshold for registered frames (made when needed)
+        self._jitter = np.float32(0.0)  # its allowance for misregistration
         self.valid = valid
         self._valid_count = int(np.count_nonzero(valid))
         self._closing = None
@@ -149,8 +156,8 @@ class BackgroundModel:
         """From now on, frames are registered: allow for their residual misregistration at
         edges (module docstring, step 4). ``edges``: the first frame's gradient magnitude in
         grey levels per pixel, rectified on the grid (:func:`pixel_gradient`)."""
-        jitter = np.float32(JITTER_PX) * edges
-        self._jitter_threshold = (self.threshold + jitter).astype(np.float32)
+        jitter = (np.float32(JITTER_PX) * edges).astype(np.float32)
+        self._jitter, self._jitter_threshold = jitter, (self.threshold + jitter).astype(np.float32)
         undecided = self.valid & (jitter > UNDECIDED * self.threshold)  # an edge's cell: it takes the state above
         self._set_masked(undecided if self._masked is None else (self._masked | undecided))
 
@@ -166,7 +173,17 @@ class BackgroundModel:
 
         g = self.gain(rect)
         threshold = self.threshold if self._jitter_threshold is None else self._jitter_threshold
-        raw = (cv2.absdiff(rect, g * self.median) > threshold).view(np.uint8)
+        difference = rect - g * self.median
+        raw = (np.abs(difference) > threshold).view(np.uint8)
+        # a faint flow (step 4): the 3x3 mean of the signed difference beyond half the threshold
+        # (plus the jitter allowance: a shifted edge's difference does not average out), only
+        # where the neighbourhood is faint (beside a clearly seen flow the mean is large, and
+        # pooling there would move its edge into the background)
+        mean = cv2.blur(difference, (3, 3))
+        pooled, base, jitter = np.abs(mean), self.threshold, self._jitter
+        faint = ((pooled > 0.5 * base + jitter) & (pooled <= base + jitter) & (mean * difference > 0)
+                 & (np.abs(difference) > (WEAK_K / K_SIGMA) * base + jitter))
+        raw |= faint.view(np.uint8)
         # closing fills the gaps of the grain texture; no opening: it would erase the thin jet
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
         if self._closing is None:
