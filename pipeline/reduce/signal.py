@@ -32,7 +32,10 @@ Rules:
 * **Irregularly sampled** channels (explicit time stamps) are not filtered: the filter needs
   a constant rate. The caller flags ``irregular_sampling``.
 * **Noise**: the standard deviation of the (filtered) record before the trigger, t < 0, when
-  at least :data:`MIN_NOISE_SAMPLES` samples lie there; else the first 5 % of the record.
+  at least :data:`MIN_NOISE_SAMPLES` samples lie there; else the first 5 % of the record. It is
+  estimated robustly, as 1.4826 x the median absolute deviation from the median (Rousseeuw &
+  Croux 1993): the standard deviation for Gaussian noise, but a glitch the spike rule lets
+  through (two or three samples wide) or a step in the window cannot inflate it.
 """
 from __future__ import annotations
 
@@ -251,10 +254,12 @@ def noise_window(t: np.ndarray) -> np.ndarray:
 
 
 def noise_std(values: np.ndarray, window: np.ndarray) -> float:
-    """Standard deviation of ``values`` in ``window`` (about their mean there)."""
+    """Robust standard deviation of ``values`` in ``window`` (module docstring, Noise)."""
     part = np.asarray(values, dtype=float)[window]
     part = part[np.isfinite(part)]
-    return float(np.std(part)) if part.size > 1 else 0.0
+    if part.size < 2:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(part - np.median(part))))
 
 
 def condition(t: np.ndarray, values: np.ndarray, sample_rate_hz: float | None,

@@ -100,3 +100,16 @@ def test_a_glitch_late_in_the_lowest_sensor_leaves_p_peak_and_f_peak_as_without_
     assert many.details["spikes_removed"] == {"P1": 3, "P3": 1}
     for name in names:
         assert many.values[name] == pytest.approx(clean.values[name], rel=1e-3), name
+
+
+def test_the_noise_estimate_is_not_inflated_by_a_glitch_the_spike_rule_keeps():
+    """Three samples of 40 sigma before the trigger (seen by more than one sample: not a spike)
+    move the robust noise estimate by a few per cent; a plain standard deviation would triple."""
+    rng = np.random.default_rng(5)
+    t = np.arange(-0.5, 0.5, 1e-3)
+    values = rng.normal(0.0, 2.0, t.size)
+    clean = signal.noise_std(values, t < 0)
+    assert clean == pytest.approx(2.0, rel=0.1)
+    values[100:103] += 80.0
+    assert signal.noise_std(values, t < 0) == pytest.approx(clean, rel=0.05)
+    assert np.std(values[t < 0]) > 3 * clean
