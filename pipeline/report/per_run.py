@@ -103,6 +103,31 @@ def _key_frames_draw(run: RunInputs, campaign_dir: Path | None):
     return draw
 
 
+#: Flags that say a record was repaired, what was done, and where the counts are kept: in a
+#: channel's ``meta`` (ingest) or in ``/reduced``'s ``details`` (reduction), per sensor.
+REPAIRS = {
+    "gaps_interpolated": ("non-finite samples filled linearly", "meta"),
+    "baseline_outliers": ("pre-trigger samples left out of the baseline", "meta"),
+    "nan_samples": ("missing samples filled before filtering", "details"),
+    "spikes_removed": ("isolated spikes replaced before the peaks were taken", "details"),
+}
+
+
+def flag_line(run: RunInputs, flag: str) -> str:
+    """``flag: <code>``, and for a repair what was done and to which sensors, how many samples
+    (``flag: spikes_removed: isolated spikes replaced ...: P1 2, P3 1``)."""
+    if flag not in REPAIRS:
+        return f"flag: {flag}"
+    what, where = REPAIRS[flag]
+    if where == "meta":
+        counts = {name: ch.meta.get(flag) for name, ch in run.run.channels.items() if ch.meta.get(flag)}
+    else:
+        details = (run.reduced or {}).get("details") or {}
+        counts = details.get(flag) or {} if isinstance(details, dict) else {}
+    listed = ", ".join(f"{name} {int(n)}" for name, n in sorted(counts.items()))
+    return f"flag: {flag}: {what}" + (f" ({listed} samples)" if listed else "")
+
+
 def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
     """One run's subsection of the per-run section."""
     section = Section(f"Run {run.run_id}", anchor_for("run", run.run_id))
@@ -122,7 +147,7 @@ def run_section(inputs: CampaignInputs, run: RunInputs) -> Section:
         section.add(Paragraph(f"Notes: {manifest['notes']}", "note"))
     flags = list(dict.fromkeys(run.run.flags + list((run.reduced or {}).get("flags") or [])))
     if flags:
-        section.add(BulletList([f"flag: {f}" for f in flags], "warning"))
+        section.add(BulletList([flag_line(run, f) for f in flags], "warning"))
     if run.reduced is not None:
         section.add(_values_table(run))
     else:
