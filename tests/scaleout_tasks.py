@@ -106,3 +106,14 @@ def tasks_on_scheduler(_item) -> int:
     from distributed import get_client
 
     return get_client().run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks))
+
+
+def mark_and_sleep(job: tuple[str, int]) -> int:
+    """Write ``pid-<value>`` (this worker's pid) into ``marker_dir``, then sleep a minute (a long
+    DEM task the user interrupts). ``job`` is ``(marker_dir, value)``."""
+    import time
+
+    marker_dir, value = job
+    (Path(marker_dir) / f"pid-{value}").write_text(str(os.getpid()))
+    time.sleep(60)
+    return value

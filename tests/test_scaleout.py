@@ -192,3 +192,37 @@ def test_an_unreachable_scheduler_is_named_quickly():
     with pytest.raises(ConnectionError, match=f"cannot reach the Dask scheduler at {address}"):
         map_tasks(scaleout_tasks.square_or_raise, [1], scheduler=address, connect_timeout_s=1.0)
     assert time.perf_counter() - start < 10.0
+
+
+def test_ctrl_c_while_local_workers_run_ends_with_one_line_and_leaves_no_worker(tmp_path):
+    """A command interrupted while its tasks run on local Dask workers ends as any command does
+    (one line, exit 130, no traceback), and the workers it started are gone."""
+    import signal
+
+    code = (
+        "import argparse, sys; sys.path.insert(0, 'tests')\n"
+        "import scaleout_tasks\n"
+        "from pipeline.cli.common import run_handler\n"
+        "from pipeline.scaleout import map_tasks\n"
+        f"jobs = [({str(tmp_path)!r}, i) for i in range(4)]\n"
+        "handler = lambda args: len(map_tasks(scaleout_tasks.mark_and_sleep, jobs, workers=2))\n"
+        "sys.exit(run_handler(argparse.Namespace(command='dem', log_out=None), handler))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=str(scaleout_tasks.Path(scaleout_tasks.__file__).parents[1]),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    while len(list(tmp_path.glob("pid-*"))) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    workers = {int(p.read_text()) for p in tmp_path.glob("pid-*")}
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode in (130, -signal.SIGINT), err
+    assert err.splitlines()[-1] == "pipeline dem: interrupted; outputs are intact; rerun to continue", err
+    assert "Traceback" not in err, err
+    deadline = time.monotonic() + 30
+    while any(psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE for pid in workers) \
+            and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [pid for pid in workers if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]
