@@ -128,3 +128,41 @@ def test_every_group_round_trips(tmp_path):
     assert read_run(path).channels.keys() == run.channels.keys()  # the experiment's groups kept
     # the codec: None is NaN everywhere (not the text "null"), containers are JSON text
     assert np.isnan(attr_value(None)) and attr_value({"b": 1, "a": [2]}) == '{"a": [2], "b": 1}'
+
+
+def test_the_replicate_is_stored_as_a_run_group(tmp_path):
+    """/dem holds the replica as the root holds the experiment (one writer and reader of a Run
+    group), beside the replicate's own records; the experiment's groups are kept."""
+    import h5py
+
+    from pipeline.reduce.reduction import ReducedRun
+    from pipeline.store import TRACKS, read_dem, write_dem
+    from pipeline.store.run_file import read_run_group
+
+    path = write_run(_run(), tmp_path)
+    replica = _run()
+    replica.manifest = {"run_id": "R1", "source": "dem"}
+    replica.flags = ["dem_density_assumed"]
+    replica.attrs["video"] = {"measurements": {"velocity_m_s": 2.1}}
+    n = 5
+    replica.tracks = {name: np.linspace(0.0, 1.0, n) + i for i, name in enumerate(TRACKS)}
+    arrays = {"t_s": np.linspace(0, 1, n), "barrier_force_x_n": np.ones(n), "wall_forces_n": np.zeros((n, 2, 3)),
+              "final_x_m": np.zeros((4, 3)), "radius_m": np.full(4, 0.002)}
+    result = {"arrays": arrays, "config": {}, "geometry": {"barrier_solid_width_m": 0.1},
+              "layout": {"barrier_walls": []}, "wall_names": ["a", "b"],
+              **{k: 1.0 for k in ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "record_dt_s",
+                                  "snapshots", "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap",
+                                  "threads")}, "stopped_early": False, "stop_reason": ""}
+    write_dem(path, result, replica, ReducedRun("R1"), "d" * 64)
+    record = read_dem(path)
+    back = record.run
+    assert back.channels.keys() == replica.channels.keys()
+    assert all(np.array_equal(back.channels[k].values, replica.channels[k].values) for k in replica.channels)
+    assert back.tracks.keys() == set(TRACKS)
+    assert all(np.array_equal(back.tracks[k], replica.tracks[k]) for k in TRACKS)
+    assert (back.flags, back.manifest, back.attrs) == (replica.flags, replica.manifest, replica.attrs)
+    assert record.attrs["dem_fingerprint"] == "d" * 64 and record.attrs["wall_names"] == ["a", "b"]
+    with h5py.File(path, "r") as h5:  # the same reader as the experiment's root
+        assert read_run_group(h5["dem"], "R1", exclude=tuple(record.attrs)).channels.keys() == back.channels.keys()
+        assert {"channels", "sources", "tracks"} <= set(h5["dem"]) and {"channels", "sources"} <= set(h5)
+    assert read_run(path).channels.keys() == _run().channels.keys()  # the experiment kept

@@ -60,6 +60,7 @@ from pipeline.replicate.config import DemConfig, replicate_d_max
 from pipeline.replicate.scene import RELEASE_SOLID_FRACTION, InflowGrains, ReplicaScene, build_scene
 from pipeline.replicate.sensors import VirtualSensors
 from pipeline.run import Run, Source
+from pipeline.store.dem import TRACKS
 from pipeline.video.measure import measure
 
 #: Longest settling behind the gate, s (simulated).
@@ -413,8 +414,7 @@ def replica_run(manifest: dict[str, Any], result: dict[str, Any]) -> Run:
         flags.append("dem_density_assumed")
     run = Run.from_arrays(result["run_id"], channels, manifest=replica_manifest(manifest, result, density),
                           flags=list(dict.fromkeys(flags + m.flags)))
-    run.tracks = {name: arrays[name] for name in ("t_s", "front_x_m", "depth_station_m", "face_height_m",
-                                                  "bulk_density_station_kg_m3", "passed_fraction")}
+    run.tracks = {name: np.asarray(arrays[name], dtype=float) for name in TRACKS}  # the virtual sensors' records
     run.attrs["video"] = {
         "measurements": {k: v for k, v in asdict(m).items() if k != "flags"},
         "source": "dem", "cell_m": layout["height_cell_m"], "x_station_m": layout["depth_station_x_m"],

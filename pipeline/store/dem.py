@@ -1,22 +1,29 @@
 """``/dem`` in a run's HDF5 file: the replicate, written atomically beside the experiment, and read
 back. Plain h5py, no pickles, JSON text for nested metadata (as :mod:`pipeline.store.run_file`).
 
-Layout (format ``flume-dem/1``)::
+Layout (format ``flume-dem/1``). ``/dem`` is a Run group, written and read by the same
+functions as the file's root (:func:`pipeline.store.run_file.write_run_group`): the replica
+(its channels, tracks, flags, manifest and video measurements) is a :class:`~pipeline.run.Run`
+like the experiment, plus the replicate's own records::
 
-    /dem                 attrs: format, dem_fingerprint, package_version, dem_utc, flags (JSON),
-                                config (JSON: the [dem] settings in effect), geometry (JSON: grain
-                                size, widths, open fraction, b/Dmax, frictions, lambda), layout
-                                (JSON: the virtual sensors), manifest_json (the replica's manifest),
-                                video (JSON: the measurements from the DEM tracks), wall_names
-                                (JSON), replicas (JSON: every replica's seed, values, cost and
-                                approach match; mean, spread; the measured approach flow), n_particles, mass_kg, dt_s, dt_limit_s, contact_time_s,
-                                record_dt_s, snapshots, simulated_s, settle_s, wall_s, n_steps, max_overlap,
-                                threads, stopped_early, stop_reason
+    /dem                 the Run's attrs: flags (JSON), manifest_toml, manifest_json (the
+                                replica's manifest), video (JSON: the measurements from the DEM
+                                tracks); the replicate's: format, dem_fingerprint,
+                                package_version, dem_utc, config (JSON: the [dem] settings in
+                                effect), geometry (JSON: grain size, widths, open fraction,
+                                b/Dmax, frictions, lambda), layout (JSON: the virtual sensors),
+                                wall_names (JSON), replicas (JSON: every replica's seed, values,
+                                cost and approach match; mean, spread; the measured approach
+                                flow), n_particles, mass_kg, dt_s, dt_limit_s, contact_time_s,
+                                record_dt_s, snapshots, simulated_s, settle_s, wall_s, n_steps,
+                                max_overlap, threads, stopped_early, stop_reason
     /dem/channels/<sensor>   as /channels: values (Pa); attrs kind, unit, sample_rate_hz, dt_s,
                              t0_s, meta (JSON), height_m or x_m
-    /dem/tracks          t_s, front_x_m, depth_station_m, face_height_m,
+    /dem/sources         as /sources (empty: a replica reads no raw file)
+    /dem/tracks          as /tracks: t_s, front_x_m, depth_station_m, face_height_m,
                          bulk_density_station_kg_m3, passed_fraction, kinetic_energy_j,
-                         barrier_force_x_sampled_n (the virtual sensors' records)
+                         barrier_force_x_sampled_n (the virtual sensors' records); attrs: the
+                         video measurements
     /dem/barrier         t_s, force_x_n (x-force on the barrier walls, averaged over each record
                          interval), force_per_width_n_per_m (the same over the barrier's solid
                          width: the check of F'); attrs solid_width_m, walls (JSON)
@@ -48,9 +55,9 @@ from pipeline.store.run_file import (
     attr_text,
     attr_value,
     json_default,
-    read_channels,
+    read_run_group,
     stored_fingerprint,
-    write_channels,
+    write_run_group,
 )
 
 DEM_GROUP = "dem"
@@ -63,6 +70,9 @@ FIGURES = ("n_particles", "mass_kg", "dt_s", "dt_limit_s", "contact_time_s", "re
            "simulated_s", "settle_s", "wall_s", "n_steps", "max_overlap", "threads",
            "stopped_early", "stop_reason")
 _JSON_ATTRS = ("flags", "config", "geometry", "layout", "video", "wall_names", "manifest_json", "replicas")
+#: The replicate's own /dem attributes (the others are the replica Run's).
+_OWN_ATTRS = ("format", "dem_fingerprint", "package_version", "dem_utc", *FIGURES, "config", "geometry",
+              "layout", "wall_names", "replicas")
 
 
 def _dumps(value: Any) -> str:
@@ -81,7 +91,8 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced, fingerprint
     result : dict
         :func:`pipeline.replicate.replica.replicate`'s result.
     run : Run
-        The replica (:func:`pipeline.replicate.replica.replica_run`).
+        The replica (:func:`pipeline.replicate.replica.replica_run`), stored as a Run group;
+        its tracks must be :data:`TRACKS`.
     reduced : pipeline.reduce.reduction.ReducedRun
         Its reduction, stored as ``/dem/reduced`` with the reduction's ``rules`` and
         ``rule_codes`` (as ``/reduced``).
@@ -92,33 +103,24 @@ def write_dem(path: Path, result: dict[str, Any], run: Run, reduced, fingerprint
         (:func:`pipeline.replicate.stage.replicas_record`); ``result`` is the first replica's.
     """
     arrays = result["arrays"]
+    if sorted(run.tracks) != sorted(TRACKS):
+        raise ValueError(f"a replica's tracks are {TRACKS}, not {tuple(run.tracks)}")
     with atomic_h5(path, mode="a") as h5:
         if DEM_GROUP in h5:
             del h5[DEM_GROUP]
         group = h5.create_group(DEM_GROUP, track_order=True)
+        write_run_group(group, run)  # as the experiment: channels, sources, tracks, flags, manifest, video
         group.attrs["format"] = DEM_FORMAT
         group.attrs["dem_fingerprint"] = fingerprint
         group.attrs["package_version"] = __version__
         group.attrs["dem_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
         for key in FIGURES:
             group.attrs[key] = attr_value(result[key])
-        group.attrs["flags"] = _dumps(run.flags)
         group.attrs["config"] = _dumps(result["config"])
         group.attrs["geometry"] = _dumps(result["geometry"])
         group.attrs["layout"] = _dumps(result["layout"])
         group.attrs["wall_names"] = _dumps(result["wall_names"])
-        group.attrs["manifest_json"] = _dumps(run.manifest)
-        group.attrs["video"] = _dumps(run.attrs.get("video", {}))
         group.attrs["replicas"] = _dumps(replicas or {})
-
-        write_channels(group.create_group("channels", track_order=True), run.channels.values())
-
-        tracks = group.create_group("tracks", track_order=True)
-        for name in TRACKS:
-            tracks.create_dataset(name, data=np.asarray(arrays[name], dtype=float))
-        for key, value in run.attrs.get("video", {}).get("measurements", {}).items():
-            if isinstance(value, int | float):
-                tracks.attrs[key] = value
 
         barrier = group.create_group("barrier")
         solid = float(result["geometry"]["barrier_solid_width_m"])
@@ -170,8 +172,7 @@ def read_dem(path: Path) -> DemRecord | None:
             for key in _JSON_ATTRS:
                 if isinstance(attrs.get(key), str):
                     attrs[key] = json.loads(attrs[key])
-            channels = read_channels(group["channels"])
-            tracks = {name: ds[()] for name, ds in group["tracks"].items()}
+            run = read_run_group(group, path.stem, exclude=_OWN_ATTRS)
             arrays: dict[str, np.ndarray] = {}
             for sub_name in ("barrier", "walls", "deposit"):
                 for name, ds in group[sub_name].items():
@@ -181,8 +182,6 @@ def read_dem(path: Path) -> DemRecord | None:
                 lambda name, obj: arrays.__setitem__(f"reduced/{name}", obj[()]) if isinstance(obj, h5py.Dataset) else None)
     except (OSError, KeyError, ValueError):
         return None
-    run = Run(run_id=path.stem, channels=channels, manifest=attrs.get("manifest_json", {}),
-              flags=list(attrs.get("flags", [])), attrs={"video": attrs.get("video", {})}, tracks=tracks)
     return DemRecord(attrs=attrs, run=run, reduced=reduced, arrays=arrays)
 
 

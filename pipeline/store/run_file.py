@@ -160,27 +160,70 @@ def write_run(run: Run, out_dir: Path, before_provenance: Callable[[Run], None] 
     """
     target = run_path(out_dir, run.run_id)
     with atomic_h5(target) as h5:
-        write_channels(h5.create_group("channels", track_order=True), run.channels.values())
-        if before_provenance is not None:
-            before_provenance(run)
         h5.attrs["format"] = FORMAT
         h5.attrs["run_id"] = run.run_id
         h5.attrs["package_version"] = __version__
         h5.attrs["created_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
-        h5.attrs["flags"] = json.dumps(run.flags)
-        h5.attrs["manifest_toml"] = run.manifest_text
-        h5.attrs["manifest_json"] = json.dumps(run.manifest, sort_keys=True)
-        for key, value in run.attrs.items():
-            h5.attrs[key] = value if isinstance(value, str | int | float) else json.dumps(value)
-        sources = h5.create_group("sources", track_order=True)
-        for source in run.sources.values():
-            _write_source(sources, source)
-        if run.tracks:
-            _write_tracks(h5, run)
+        write_run_group(h5, run, before_provenance)
     return target
 
 
-def _write_tracks(h5: h5py.File, run: Run) -> None:
+#: The attributes of a Run group that are not the run's own ``attrs``.
+_RUN_GROUP_ATTRS = ("flags", "manifest_toml", "manifest_json")
+
+
+def write_run_group(group: h5py.Group, run: Run, before_provenance: Callable[[Run], None] | None = None) -> None:
+    """A :class:`Run` under ``group``: the file's root for the experiment, ``/dem`` for its DEM
+    replicate (:mod:`pipeline.store.dem`). ``channels/``, ``sources/``, ``tracks/`` (when the run
+    has tracks) and the attributes flags (JSON), manifest_toml, manifest_json and each of
+    ``run.attrs`` (JSON unless text or a number). ``before_provenance``: see :func:`write_run`."""
+    write_channels(group.create_group("channels", track_order=True), run.channels.values())
+    if before_provenance is not None:
+        before_provenance(run)
+    group.attrs["flags"] = json.dumps(run.flags)
+    group.attrs["manifest_toml"] = run.manifest_text
+    group.attrs["manifest_json"] = json.dumps(run.manifest, sort_keys=True, default=json_default)
+    for key, value in run.attrs.items():
+        group.attrs[key] = value if isinstance(value, str | int | float) else json.dumps(value, default=json_default)
+    sources = group.create_group("sources", track_order=True)
+    for source in run.sources.values():
+        _write_source(sources, source)
+    if run.tracks:
+        _write_tracks(group, run)
+
+
+def read_run_group(group: h5py.Group, run_id: str, exclude: tuple[str, ...] = ()) -> Run:
+    """The :class:`Run` :func:`write_run_group` wrote under ``group``; attributes in ``exclude``
+    (the file's or the replicate's own) are not taken for the run's ``attrs``."""
+    channels = read_channels(group["channels"]) if "channels" in group else {}
+    sources = {}
+    for name, source in group.get("sources", {}).items():
+        sources[name] = Source(
+            name=name,
+            file=_attr(source.attrs, "file"),
+            sha256=_attr(source.attrs, "sha256"),
+            size_bytes=int(source.attrs["size_bytes"]),
+            mtime_ns=int(source.attrs["mtime_ns"]),
+            format=_attr(source.attrs, "format"),
+            reader=_attr(source.attrs, "reader"),
+            header=json.loads(_attr(source.attrs, "header", "{}")),
+            flags=json.loads(_attr(source.attrs, "flags", "[]")),
+        )
+    skip = set(_RUN_GROUP_ATTRS) | set(exclude)
+    attrs = {k: _json_or_text(_attr(group.attrs, k)) for k in group.attrs if k not in skip}
+    return Run(
+        run_id=run_id,
+        channels=channels,
+        manifest=json.loads(_attr(group.attrs, "manifest_json", "{}")),
+        manifest_text=_attr(group.attrs, "manifest_toml", ""),
+        sources=sources,
+        flags=json.loads(_attr(group.attrs, "flags", "[]")),
+        attrs=attrs,
+        tracks={name: ds[()] for name, ds in group.get("tracks", {}).items()},
+    )
+
+
+def _write_tracks(h5: h5py.Group, run: Run) -> None:
     group = h5.create_group("tracks", track_order=True)
     for name, values in run.tracks.items():
         group.create_dataset(name, data=values)
@@ -247,33 +290,7 @@ def _attr(attrs: h5py.AttributeManager, key: str, default: Any = None) -> Any:
 def read_run(path: Path) -> Run:
     """Read a run file written by :func:`write_run` back into a :class:`Run`."""
     with h5py.File(path, "r") as h5:
-        channels = read_channels(h5["channels"]) if "channels" in h5 else {}
-        sources = {}
-        for name, group in h5.get("sources", {}).items():
-            sources[name] = Source(
-                name=name,
-                file=_attr(group.attrs, "file"),
-                sha256=_attr(group.attrs, "sha256"),
-                size_bytes=int(group.attrs["size_bytes"]),
-                mtime_ns=int(group.attrs["mtime_ns"]),
-                format=_attr(group.attrs, "format"),
-                reader=_attr(group.attrs, "reader"),
-                header=json.loads(_attr(group.attrs, "header", "{}")),
-                flags=json.loads(_attr(group.attrs, "flags", "[]")),
-            )
-        known = {"format", "run_id", "flags", "manifest_toml", "manifest_json"}
-        attrs = {k: _json_or_text(_attr(h5.attrs, k)) for k in h5.attrs if k not in known}
-        tracks = {name: ds[()] for name, ds in h5.get("tracks", {}).items()}
-        return Run(
-            run_id=_attr(h5.attrs, "run_id"),
-            channels=channels,
-            manifest=json.loads(_attr(h5.attrs, "manifest_json", "{}")),
-            manifest_text=_attr(h5.attrs, "manifest_toml", ""),
-            sources=sources,
-            flags=json.loads(_attr(h5.attrs, "flags", "[]")),
-            attrs=attrs,
-            tracks=tracks,
-        )
+        return read_run_group(h5, _attr(h5.attrs, "run_id"), exclude=("format", "run_id"))
 
 
 def read_tracks(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
