@@ -36,16 +36,16 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import ManifestError
-from pipeline.manifest import (
-    _exists,
-    _os_reason,
-    _Problems,
-    _schema_problems,
-    _value_problems,
+from pipeline.run import SENSOR_UNITS
+from pipeline.toml_files import (
+    Problems,
+    exists,
     json_values,
     load_toml,
+    os_reason,
+    schema_problems,
+    value_problems,
 )
-from pipeline.run import SENSOR_UNITS
 
 CALIBRATIONS_FILE = "calibrations.toml"
 CALIBRATIONS_SCHEMA = "flume-calibrations-1"
@@ -58,7 +58,7 @@ When = dt.date | dt.datetime
 
 
 def parse_when(text: str) -> When:
-    """A date or date-time as :func:`pipeline.manifest.json_values` writes it (ISO 8601).
+    """A date or date-time as :func:`pipeline.toml_files.json_values` writes it (ISO 8601).
 
     Raises
     ------
@@ -195,17 +195,17 @@ def load_calibrations(campaign_dir: Path) -> Registry | None:
         every problem of the file in one message.
     """
     path = Path(campaign_dir) / CALIBRATIONS_FILE
-    if not _exists(path, CALIBRATIONS_FILE):
+    if not exists(path, CALIBRATIONS_FILE):
         return None
     data, _ = load_toml(path, CALIBRATIONS_FILE)
     try:
         sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError as exc:
-        raise ManifestError(CALIBRATIONS_FILE, "", f"cannot be read: {_os_reason(exc)}") from None
+        raise ManifestError(CALIBRATIONS_FILE, "", f"cannot be read: {os_reason(exc)}") from None
     data = json_values(data)
-    problems = _Problems(CALIBRATIONS_FILE)
-    _value_problems(data, problems)
-    _schema_problems(data, CALIBRATIONS_SCHEMA, problems)
+    problems = Problems(CALIBRATIONS_FILE)
+    value_problems(data, problems)
+    schema_problems(data, CALIBRATIONS_SCHEMA, problems)
     problems.raise_if_any()  # the checks below assume the schema holds
 
     entries = []
@@ -256,7 +256,7 @@ def resolve_serials(data: dict[str, Any], campaign_dir: Path, display: str) -> N
     named = [(i, s) for i, s in enumerate(data["sensors"]) if "serial" in s]
     if not named:
         return  # calibrations.toml is read only by the runs that use it
-    problems = _Problems(display)
+    problems = Problems(display)
     for i, sensor in named:
         for key in ("gain", "offset"):
             if key in sensor:

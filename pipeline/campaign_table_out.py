@@ -69,14 +69,9 @@ def header_of(path: str) -> str:
 
 def campaign_table(campaign_dir: Path, table_dir: Path) -> CampaignTable:
     """The table of a campaign's runs; file paths relative to ``table_dir``."""
-    from pipeline.manifest import (
-        json_values,
-        load_campaign_defaults,
-        load_run_manifest,
-        load_toml,
-        merge_defaults,
-    )
+    from pipeline.manifest import load_campaign_defaults, load_run_manifest, merge_defaults
     from pipeline.stages import campaign_runs
+    from pipeline.toml_files import json_values, load_toml
 
     campaign_dir = Path(campaign_dir)
     defaults = load_campaign_defaults(campaign_dir)
@@ -117,7 +112,7 @@ def _not_carried(table: CampaignTable, inputs: list[dict[str, Any]], table_dir: 
     from a run but present in the template, outside the rules that drop one, comes back."""
     from pipeline.campaign_table import Table
     from pipeline.campaign_table_runs import plan_runs
-    from pipeline.manifest import json_values
+    from pipeline.toml_files import json_values
 
     rows = [(number, row) for number, row in enumerate(table.rows, start=2)]
     try:

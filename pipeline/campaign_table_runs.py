@@ -56,7 +56,7 @@ def load_template(path: Path | None) -> dict[str, Any]:
     """The template run.toml as TOML values ({} without one)."""
     if path is None:
         return {}
-    from pipeline.manifest import load_toml
+    from pipeline.toml_files import load_toml
 
     if not Path(path).is_file():
         raise UsageError(f"template {path}: no such file")

@@ -14,19 +14,24 @@ from __future__ import annotations
 
 import copy
 import datetime as dt
-import math
 import os
 import re
-import tomllib
 import zoneinfo
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
-import jsonschema
-
-import raw_schema
+from pipeline.calibrations import resolve_serials
 from pipeline.errors import ManifestError
+from pipeline.toml_files import (
+    Problems,
+    exists,
+    json_values,
+    load_toml,
+    os_reason,
+    schema_problems,
+    value_problems,
+)
 
 RUN_SCHEMA = "flume-run-1"
 CAMPAIGN_SCHEMA = "flume-campaign-1"
@@ -34,12 +39,7 @@ RUN_FILE = "run.toml"
 CAMPAIGN_FILE = "campaign.toml"
 # keys of campaign.toml that describe the campaign itself and are not run defaults
 _CAMPAIGN_ONLY = ("schema", "campaign", "model")
-_BOUNDS = {
-    "exclusiveMinimum": "greater than",
-    "minimum": "at least",
-    "maximum": "at most",
-    "exclusiveMaximum": "less than",
-}
+
 
 
 #: a fixed offset from UTC: "+01:00", "-0530", "UTC+02:00"
@@ -83,26 +83,6 @@ class LogClock:
 
     zone: dt.tzinfo | None
     field: str
-
-
-class _Problems:
-    """Collects (field, message) pairs so one message can list every problem of a file."""
-
-    def __init__(self, file: Path | str):
-        self.file = file
-        self.items: list[tuple[str, str]] = []
-
-    def add(self, field: str, message: str) -> None:
-        self.items.append((field, message))
-
-    def raise_if_any(self) -> None:
-        if not self.items:
-            return
-        field, message = self.items[0]
-        if len(self.items) > 1:
-            rest = "; ".join(f"{f or '(top level)'}: {m}" for f, m in self.items[1:])
-            message = f"{message}; also {rest}"
-        raise ManifestError(self.file, field, message)
 
 
 @dataclass
@@ -155,27 +135,6 @@ class Manifest:
         return self.data["sensors"]
 
 
-def load_toml(path: Path, display: str | None = None) -> tuple[dict[str, Any], str]:
-    """Parse a TOML file; a syntax error becomes a :class:`ManifestError` with the line.
-
-    A UTF-8 byte-order mark (Windows editors write one) is dropped: TOML forbids it, and a lab
-    cannot see it in the editor that wrote it.
-    """
-    display = display or str(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise ManifestError(display, "", "file not found") from None
-    except UnicodeDecodeError as exc:
-        raise ManifestError(display, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:  # permissions, a folder where a file is meant, an I/O error
-        raise ManifestError(display, "", f"cannot be read: {_os_reason(exc)}") from None
-    try:
-        return tomllib.loads(text), text
-    except tomllib.TOMLDecodeError as exc:
-        raise ManifestError(display, "", f"TOML syntax error: {exc}") from None
-
-
 def load_campaign_defaults(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     """Validated defaults from ``campaign.toml`` (empty when the file is absent) and its text."""
     data, text = load_campaign_file(campaign_dir)
@@ -186,13 +145,13 @@ def load_campaign_file(campaign_dir: Path) -> tuple[dict[str, Any], str]:
     """The whole validated ``campaign.toml``, its campaign-only tables (``[campaign]``,
     ``[model]``) too (empty when the file is absent), and its text."""
     path = campaign_dir / CAMPAIGN_FILE
-    if not _exists(path, CAMPAIGN_FILE):
+    if not exists(path, CAMPAIGN_FILE):
         return {}, ""
     data, text = load_toml(path, CAMPAIGN_FILE)
     data = json_values(data)
-    problems = _Problems(CAMPAIGN_FILE)
-    _value_problems(data, problems)
-    _schema_problems(data, CAMPAIGN_SCHEMA, problems)
+    problems = Problems(CAMPAIGN_FILE)
+    value_problems(data, problems)
+    schema_problems(data, CAMPAIGN_SCHEMA, problems)
     _check_time_zone(data, "time_zone", problems)
     logs = data.get("logs")
     for i, log in enumerate(logs if isinstance(logs, list) else []):
@@ -229,23 +188,21 @@ def load_run_manifest(
         run_dir = campaign_dir / run_dir.name
     path = run_dir / RUN_FILE
     display = _display(path, campaign_dir)
-    if not _exists(path, display):
+    if not exists(path, display):
         raise ManifestError(display, "", f"run folder {run_dir.name!r} has no {RUN_FILE}")
     own, run_text = load_toml(path, display)
     base, campaign_text = defaults if defaults is not None else load_campaign_defaults(campaign_dir)
     data = merge_defaults(base, json_values(own))
 
-    problems = _Problems(display)
-    _value_problems(data, problems)
-    _schema_problems(data, RUN_SCHEMA, problems)
+    problems = Problems(display)
+    value_problems(data, problems)
+    schema_problems(data, RUN_SCHEMA, problems)
     video_error = _split_video_problems(data, problems, display)
     problems.raise_if_any()  # cross-checks below assume the schema holds
     _cross_check(data, run_dir, campaign_dir, display, problems)
     video_error = video_error or _split_video_problems(data, problems, display)
     problems.raise_if_any()
-    # sensors that name a serial take their gain from calibrations.toml (it builds on this module)
-    from pipeline.calibrations import resolve_serials
-
+    # sensors that name a serial take their gain from calibrations.toml
     resolve_serials(data, campaign_dir, display)
 
     text = f"# --- {CAMPAIGN_FILE} ---\n{campaign_text}\n# --- {display} ---\n{run_text}" if campaign_text else run_text
@@ -253,7 +210,7 @@ def load_run_manifest(
                     video_error=video_error)
 
 
-def _split_video_problems(data: dict[str, Any], problems: _Problems, display: str) -> str:
+def _split_video_problems(data: dict[str, Any], problems: Problems, display: str) -> str:
     """Take the problems of the ``[video]`` table out of ``problems``.
 
     A bad video table must not cost the run its sensor records: the table is dropped from
@@ -278,67 +235,7 @@ def merge_defaults(defaults: dict[str, Any], run: dict[str, Any]) -> dict[str, A
     return merged
 
 
-def json_values(value: Any) -> Any:
-    """TOML values as JSON values: datetimes, dates and times become ISO 8601 strings."""
-    if isinstance(value, dict):
-        return {k: json_values(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [json_values(v) for v in value]
-    if isinstance(value, dt.datetime | dt.date | dt.time):
-        return value.isoformat()
-    return value
-
-
-def _value_problems(value: Any, problems: _Problems, field: str = "") -> None:
-    """Refuse NaN and infinity anywhere: no manifest number means either.
-
-    TOML has ``nan`` and ``inf``; JSON, which the schemas describe, has neither, and NaN passes
-    every schema bound (each comparison with it is false). This is the one rule for every
-    numeric field, nested or not.
-    """
-    if isinstance(value, dict):
-        for key, item in value.items():
-            _value_problems(item, problems, f"{field}.{key}" if field else key)
-    elif isinstance(value, list):
-        for i, item in enumerate(value):
-            _value_problems(item, problems, f"{field}[{i}]")
-    elif isinstance(value, float) and not math.isfinite(value):
-        problems.add(field, f"{value!r} is not a finite number")
-
-
-def _field_path(path) -> str:
-    """jsonschema's deque path as ``sensors[2].unit``."""
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-def _schema_problems(data: dict[str, Any], schema_name: str, problems: _Problems) -> None:
-    validator = jsonschema.Draft202012Validator(raw_schema.load(schema_name))
-    for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
-        # an if/then failure reports the inner error; the best of its context is the clearest
-        best = jsonschema.exceptions.best_match([error]) or error
-        if isinstance(best.instance, float) and not math.isfinite(best.instance):
-            continue  # reported once, by _value_problems
-        field = _field_path(best.absolute_path)
-        message = best.message
-        if best.validator == "required":  # name the missing field itself, not its table
-            missing = [p for p in best.validator_value if p not in best.instance]
-            field = f"{field}.{missing[0]}" if field else missing[0]
-            message = "required field is missing"
-        elif best.validator == "additionalProperties":
-            extra = [k for k in best.instance if k not in best.schema.get("properties", {})]
-            field = f"{field}.{extra[0]}" if field else extra[0]
-            message = f"unknown field (see raw_schema/{schema_name}.schema.json for the allowed ones)"
-        elif best.validator in _BOUNDS:
-            message = f"{best.instance!r} must be {_BOUNDS[best.validator]} {best.validator_value}"
-        elif best.validator == "pattern" and "description" in best.schema:
-            message = f"{best.instance!r} is not allowed: {best.schema['description']}"
-        problems.add(field, message)
-
-
-def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems: _Problems) -> None:
+def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems: Problems) -> None:
     if data["run_id"] != run_dir.name:
         problems.add("run_id", f"{data['run_id']!r} differs from the run folder's name {run_dir.name!r}")
 
@@ -388,7 +285,7 @@ def _cross_check(data, run_dir: Path, campaign_dir: Path, display: str, problems
             problems.add("video.sync.trigger_sensor", f"{trig!r} is not a sensor of kind 'trigger'")
 
 
-def _check_time_zone(table: dict[str, Any], field: str, problems: _Problems) -> None:
+def _check_time_zone(table: dict[str, Any], field: str, problems: Problems) -> None:
     if isinstance(table.get("time_zone"), str):  # another type is the schema's to report
         try:
             parse_time_zone(table["time_zone"])
@@ -396,7 +293,7 @@ def _check_time_zone(table: dict[str, Any], field: str, problems: _Problems) -> 
             problems.add(field, str(exc))
 
 
-def _check_path(relative, run_dir, campaign_dir, display, field, problems: _Problems) -> None:
+def _check_path(relative, run_dir, campaign_dir, display, field, problems: Problems) -> None:
     try:
         _safe_path(relative, run_dir, campaign_dir, display, field)
     except ManifestError as exc:
@@ -418,29 +315,12 @@ def _safe_path(relative: str, run_dir: Path, campaign_dir: Path, display: str, f
     try:
         resolved = (run_dir / relative).resolve()
         inside = resolved.is_relative_to(campaign_dir.resolve()) or resolved.is_relative_to(run_dir.resolve())
-        _exists(resolved, display, field, shown=relative)
+        exists(resolved, display, field, shown=relative)
     except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop (Python < 3.13), a NUL
-        raise ManifestError(display, field, f"{relative!r} cannot be looked up: {_os_reason(exc)}") from None
+        raise ManifestError(display, field, f"{relative!r} cannot be looked up: {os_reason(exc)}") from None
     if not inside:
         raise ManifestError(display, field, f"{relative!r} resolves outside the campaign folder (a symlink?)")
     return resolved
-
-
-def _exists(path: Path, display: str, field: str = "", shown: str | None = None) -> bool:
-    """Whether ``path`` exists; any other failure to look it up is a :class:`ManifestError`."""
-    try:
-        path.stat()
-    except FileNotFoundError:
-        return False
-    except OSError as exc:
-        shown = shown if shown is not None else path.name
-        raise ManifestError(display, field, f"{shown!r} cannot be looked up: {_os_reason(exc)}") from None
-    return True
-
-
-def _os_reason(exc: BaseException) -> str:
-    """An OS error's reason without the path (messages name the path as the user knows it)."""
-    return getattr(exc, "strerror", None) or str(exc)
 
 
 def _display(path: Path, campaign_dir: Path) -> str:
