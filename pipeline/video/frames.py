@@ -31,11 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import InputError
+from pipeline.video import native
+from pipeline.video.native import MAX_FRAMES
 
 FRAME_SUFFIXES = (".png", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
-#: Most frames a container's count may claim (an hour at 2,800 fps); beyond it the count is
-#: corrupt, and not used.
-MAX_FRAMES = 10_000_000
 #: Pixel depths and channel counts a frame may have.
 _DEPTHS = {np.dtype(np.uint8): 8, np.dtype(np.uint16): 16}
 _CHANNELS = (1, 3, 4)
@@ -132,8 +131,6 @@ def open_frames(path: Path, *, file: str, field: str = "video.file",
     InputError
         Naming ``file`` and ``field``: unreadable, empty, or frames of differing sizes.
     """
-    from pipeline.video import native
-
     if path.is_dir():
         return _open_folder(path, file, field)
     if not path.is_file():

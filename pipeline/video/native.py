@@ -37,6 +37,11 @@ import numpy as np
 
 from pipeline.errors import InputError
 
+#: Most frames a video source may hold or claim (an hour at 2,800 fps): a container's or a
+#: stack's count beyond it is corrupt (frames, :mod:`pipeline.video.frames`, and stacks and
+#: MRAWs here).
+MAX_FRAMES = 10_000_000
+
 STACK_SUFFIXES = (".tif", ".tiff")
 MRAW_SUFFIXES = (".cihx", ".cih", ".mraw")
 CINE_SUFFIXES = (".cine",)
@@ -121,7 +126,6 @@ def open_stack(path: Path, file: str, field: str, fps: float | None) -> dict:
     """
     import tifffile
 
-    from pipeline.video.frames import MAX_FRAMES
 
     try:
         with _tifffile_problems() as problems, tifffile.TiffFile(path) as tif:
@@ -361,7 +365,6 @@ def open_mraw(path: Path, file: str, field: str, fps: float | None) -> dict:
         Naming ``file``: pyMRAW missing, header unreadable or implausible, colour, a record
         rate off the manifest's fps, data shorter or longer than the header says.
     """
-    from pipeline.video.frames import MAX_FRAMES
 
     pymraw = _pymraw(file)
     header, data = _mraw_pair(path, file, field)

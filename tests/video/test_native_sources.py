@@ -20,7 +20,7 @@ from pipeline.store import read_run
 from pipeline.synthetic import stacks
 from pipeline.synthetic import video as sv
 from pipeline.synthetic.campaign import write_example_campaign
-from pipeline.video import frames as frames_module
+from pipeline.video import native
 from pipeline.video.analysis import analyse_run_video
 from pipeline.video.frames import open_frames
 from pipeline.video.native import video_files
@@ -238,7 +238,7 @@ def test_stack_pages_must_agree_in_size_and_depth(tmp_path):
 
 def test_max_frames_holds_for_stacks(tmp_path, monkeypatch):
     _small_stack(tmp_path / "a.tif", n=3)
-    monkeypatch.setattr(frames_module, "MAX_FRAMES", 2)
+    monkeypatch.setattr(native, "MAX_FRAMES", 2)
     with pytest.raises(InputError, match="3 pages; at most 2 frames"):
         open_frames(tmp_path / "a.tif", file="a.tif")
 
