@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -164,23 +163,21 @@ def test_two_processes_on_one_out(tmp_path):
     assert busy.returncode == 3, busy.stderr
     assert f"pid {holder.pid}" in busy.stderr and "invocation other" in busy.stderr
     waiting = subprocess.Popen(command("run", campaign, out, "--wait", "300"), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True,  # Ctrl-C as on a terminal:
-                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                               stderr=subprocess.PIPE, text=True)
     assert _until(lambda: "\tlock\t-\twaiting\t" in _log(out)), "the second run did not wait"
     assert waiting.poll() is None and not (out / "runs").exists()  # nothing done while waiting
     holder.communicate("release\n", timeout=60)
     assert _until(lambda: getattr(read_holder(out / LOCK_NAME), "pid", None) == waiting.pid), "lock not taken"
-    waiting.send_signal(signal.SIGINT)  # it holds OUT now: that is all this test needs of it
+    # it holds OUT now; it runs the three small runs to the end (a Ctrl-C here could land after
+    # its work, while the interpreter exits, and be lost: a race, not what this test is about)
     try:
         _, err = waiting.communicate(timeout=300)
     except subprocess.TimeoutExpired:  # it did not end: do not leave it running
         waiting.kill()
         waiting.wait()
         raise
-    # 130, or death by SIGINT: under `python -m`, CPython 3.11 ends a process by SIGINT when a
-    # Ctrl-C, however handled, landed inside exec()'d code (a dataclass made at an import); the
-    # installed `pipeline` script exits 130, and a shell reports both as 130
-    assert waiting.returncode in (130, -signal.SIGINT), err
+    assert waiting.returncode == 0, err
+    assert sorted(p.name for p in (out / "runs").glob("*.h5")) == ["R0.h5", "R1.h5", "R2.h5"]
     assert read_holder(out / LOCK_NAME) is None  # released on the way out
 
     both = [subprocess.Popen(command("ingest", campaign, out, "--force"), stdout=subprocess.PIPE,
