@@ -122,8 +122,8 @@ def flag_line(run: RunInputs, flag: str) -> str:
     if where == "meta":
         counts = {name: ch.meta.get(flag) for name, ch in run.run.channels.items() if ch.meta.get(flag)}
     else:
-        details = (run.reduced or {}).get("details") or {}
-        counts = details.get(flag) or {} if isinstance(details, dict) else {}
+        details = (run.reduced or {}).get("details")
+        counts = (details.get(flag) or {}) if isinstance(details, dict) else {}
     listed = ", ".join(f"{name} {int(n)}" for name, n in sorted(counts.items()))
     return f"flag: {flag}: {what}" + (f" ({listed} samples)" if listed else "")
 

@@ -20,8 +20,9 @@ rectified at the shifted positions
 
 Shifts below :data:`MIN_SHIFT_PX` are left uncorrected: they move a height by less than a
 fifth of a cell, and a still camera keeps its exact rectification. Until a frame has shifted
-that much, only every :data:`PROBE_EVERY`-th frame after the background frames is registered (a shake of a few hertz
-shows within a few of them): a still camera costs an eighth of a registration per frame.
+that much, only every :data:`PROBE_EVERY`-th frame after the background frames is
+registered (a shake of a few hertz shows within a few of them): a still camera costs an
+eighth of a registration per frame.
 """
 from __future__ import annotations
 
@@ -35,8 +36,9 @@ from pipeline.video.geometry import BedGeometry
 MIN_SHIFT_PX = 0.2
 #: A run whose largest shift reaches this is flagged ``camera_shake``, px.
 FLAG_SHIFT_PX = 0.5
-#: Static pixels keep this far from any pixel that can change, px: ECC's image gradients
-#: reach a pixel or two, and an edge next to the flow (the bed line under it) changes its look.
+#: Static pixels keep this far from any pixel that can change, px: the smoothing and the
+#: feathering reach a pixel or two, and an edge next to the flow (the bed line under it)
+#: changes its look.
 CLEARANCE_PX = 3
 #: Room left around the material seen in the previous frame, m: the surface may rise and the
 #: front advance this much in one frame.
@@ -64,8 +66,9 @@ class Stabiliser:
 
     Static pixels: all but those that can change, with ``CLEARANCE_PX`` to spare: the material
     the previous frame showed (``SURFACE_MARGIN_M`` above its surface, ``FRONT_MARGIN_M``
-    either side along x; up to ``SURFACE_MARGIN_M`` wherever material has been), the strips above the bed beside the view's upstream end and
-    downstream of the barrier (``EDGE_M``), the sync LED and the static mask.
+    either side along x; up to ``SURFACE_MARGIN_M`` wherever material has been), the strips
+    above the bed beside the view's upstream end and downstream of the barrier (``EDGE_M``),
+    the sync LED and the static mask.
 
     Parameters
     ----------
@@ -107,7 +110,6 @@ class Stabiliser:
         self._seen, self._every_first = 0, every_first  # frames offered; registered in any case
         self.shaking = False  # a frame has shifted by MIN_SHIFT_PX: register every frame
         self._reached = -np.inf  # the most downstream x material has reached, m
-        self.failures = 0
 
     def static(self, x_m: np.ndarray | None = None, heights_m: np.ndarray | None = None) -> np.ndarray:
         """The static pixels (uint8) given the material heights of the previous frame."""
@@ -145,10 +147,6 @@ class Stabiliser:
             found = _correlation_peak(a, b)
             if found is not None:
                 self._shift = found
-            else:
-                self.failures += 1
-        else:
-            self.failures += 1
         du, dv = self._shift
         if np.hypot(du, dv) < MIN_SHIFT_PX:
             return 0.0, 0.0

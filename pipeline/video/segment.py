@@ -174,7 +174,8 @@ class BackgroundModel:
         g = self.gain(rect)
         threshold = self.threshold if self._jitter_threshold is None else self._jitter_threshold
         difference = rect - g * self.median
-        raw = (np.abs(difference) > threshold).view(np.uint8)
+        size = np.abs(difference)
+        raw = (size > threshold).view(np.uint8)
         # a faint flow (step 4): the 3x3 mean of the signed difference beyond half the threshold
         # (plus the jitter allowance: a shifted edge's difference does not average out), only
         # where the neighbourhood is faint (beside a clearly seen flow the mean is large, and
@@ -182,7 +183,7 @@ class BackgroundModel:
         mean = cv2.blur(difference, (3, 3))
         pooled, base, jitter = np.abs(mean), self.threshold, self._jitter
         faint = ((pooled > 0.5 * base + jitter) & (pooled <= base + jitter) & (mean * difference > 0)
-                 & (np.abs(difference) > (WEAK_K / K_SIGMA) * base + jitter))
+                 & (size > (WEAK_K / K_SIGMA) * base + jitter))
         raw |= faint.view(np.uint8)
         # closing fills the gaps of the grain texture; no opening: it would erase the thin jet
         # that runs up the face, and isolated noise is dropped below by the bed-contact rule
