@@ -21,12 +21,12 @@ rectified at the shifted positions
 Shifts below :data:`MIN_SHIFT_PX` are left uncorrected: they move a height by less than a
 fifth of a cell, and a still camera keeps its exact rectification. Until a frame has shifted
 that much, only every :data:`PROBE_EVERY`-th frame after the background frames is
-registered (a shake of a few hertz shows within a few of them): a still camera costs an
-eighth of a registration per frame.
+probed (a shake of a few hertz shows within a few of them), and a probe works on frames
+halved in size (a quarter of the pixels): only a probe that finds such a shift is followed
+by the full registration. A still camera thus costs a thirty-second of a registration per
+frame; a shaking one a registration per frame.
 """
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import numpy as np
 
@@ -92,28 +92,26 @@ class Stabiliser:
 
         self._cv2 = cv2
         rows, cols = geometry.frame_shape
-        v, u = np.mgrid[0:rows, 0:cols]
-        x, z = geometry.to_bed(u, v)
-        self._x, self._z = x.astype(np.float32), z.astype(np.float32)
-        above = z > 0.0
-        changing = above & ((x < x_view[0] + EDGE_M) | (x > x_barrier_m + EDGE_M))
+        changing = np.zeros((rows, cols), bool)
         if led_roi_px is not None:
             lu, lv, lw, lh = led_roi_px
             changing[lv:lv + lh, lu:lu + lw] = True
         if masked_px is not None:
             changing |= masked_px
-        self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * CLEARANCE_PX + 1,) * 2)
-        self._changing, self._above = changing, above
-        self._template = cv2.GaussianBlur(first.astype(np.float32), (0, 0), SMOOTH_PX)
-        self._hann = cv2.createHanningWindow((cols, rows), cv2.CV_32F)
+        template = cv2.GaussianBlur(first.astype(np.float32), (0, 0), SMOOTH_PX)
+        self._full = _Level(geometry, x_view, x_barrier_m, changing, template, 1)
+        self._half = _Level(geometry, x_view, x_barrier_m, changing, template, 2)  # the probes'
         self._shift = (0.0, 0.0)
         self._seen, self._every_first = 0, every_first  # frames offered; registered in any case
         self.shaking = False  # a frame has shifted by MIN_SHIFT_PX: register every frame
         self._reached = -np.inf  # the most downstream x material has reached, m
 
-    def static(self, x_m: np.ndarray | None = None, heights_m: np.ndarray | None = None) -> np.ndarray:
-        """The static pixels (uint8) given the material heights of the previous frame."""
-        changing = self._changing
+    def static(self, x_m: np.ndarray | None = None, heights_m: np.ndarray | None = None, *,
+               half: bool = False) -> np.ndarray:
+        """The static pixels (uint8) given the material heights of the previous frame (of the
+        frame halved in size, for a probe, with ``half``)."""
+        level = self._half if half else self._full
+        changing = level.changing
         if heights_m is not None and heights_m.size and heights_m.max() > 0:
             from scipy.ndimage import maximum_filter1d
 
@@ -122,31 +120,33 @@ class Stabiliser:
             step = float(x_m[1] - x_m[0]) if x_m.size > 1 else FRONT_MARGIN_M
             reach = maximum_filter1d(heights_m, size=2 * int(FRONT_MARGIN_M / step) + 1, mode="nearest")
             reach = np.where((reach > 0) | (x_m <= self._reached), reach + SURFACE_MARGIN_M, 0.0)
-            surface = np.interp(self._x, x_m, reach, left=reach[0], right=reach[-1])
-            changing = changing | (self._above & (self._z < surface))
-        return (self._cv2.dilate(changing.view(np.uint8), self._kernel) == 0).view(np.uint8)
+            surface = np.interp(level.x, x_m, reach, left=reach[0], right=reach[-1])
+            changing = changing | (level.above & (level.z < surface))
+        return (self._cv2.dilate(changing.view(np.uint8), level.kernel) == 0).view(np.uint8)
 
-    def shift(self, frame: np.ndarray, static: Callable[[], np.ndarray]) -> tuple[float, float]:
+    def shift(self, frame: np.ndarray, x_m: np.ndarray | None = None,
+              heights_m: np.ndarray | None = None) -> tuple[float, float]:
         """(du, dv), px: the frame shows the first frame's content moved by this much; (0, 0)
         when the shift is below :data:`MIN_SHIFT_PX`. Where no shift can be found (too few
         static pixels, a peak at the search's edge) the previous frame's is kept.
 
-        ``static()`` gives the frame's static pixels (:meth:`static`), asked for only when the
-        frame is registered."""
+        ``x_m``, ``heights_m``: the previous frame's material heights on the grid's columns
+        (:meth:`static`), used only when the frame is probed or registered."""
         cv2 = self._cv2
         self._seen += 1
-        if not self.shaking and self._seen > self._every_first and (self._seen - 1) % PROBE_EVERY:
-            return 0.0, 0.0
-        static = static()
-        usable = static.view(bool)
-        if int(np.count_nonzero(usable)) >= MIN_STATIC_PIXELS:
-            image = cv2.GaussianBlur(frame.astype(np.float32), (0, 0), SMOOTH_PX)
-            window = cv2.GaussianBlur(static.astype(np.float32), (0, 0), FEATHER_PX) * self._hann
-            a = (self._template - float(self._template[usable].mean())) * window
-            b = (image - float(image[usable].mean())) * window
-            found = _correlation_peak(a, b)
-            if found is not None:
-                self._shift = found
+        if not self.shaking:
+            if self._seen > self._every_first and (self._seen - 1) % PROBE_EVERY:
+                return 0.0, 0.0
+            half = self._half
+            image = cv2.GaussianBlur(cv2.resize(frame.astype(np.float32), half.size, interpolation=cv2.INTER_AREA),
+                                     (0, 0), SMOOTH_PX / 2)
+            probe = half.estimate(image, self.static(x_m, heights_m, half=True))
+            if probe is None or np.hypot(*probe) < MIN_SHIFT_PX:
+                return 0.0, 0.0
+        image = cv2.GaussianBlur(frame.astype(np.float32), (0, 0), SMOOTH_PX)
+        found = self._full.estimate(image, self.static(x_m, heights_m))
+        if found is not None:
+            self._shift = found
         du, dv = self._shift
         if np.hypot(du, dv) < MIN_SHIFT_PX:
             return 0.0, 0.0
@@ -154,17 +154,54 @@ class Stabiliser:
         return du, dv
 
 
-def _correlation_peak(a: np.ndarray, b: np.ndarray) -> tuple[float, float] | None:
+class _Level:
+    """The frames at one size (``scale`` full-size pixels per pixel): each pixel's bed
+    coordinates, the pixels that always change, the template and the windows."""
+
+    def __init__(self, geometry: BedGeometry, x_view: tuple[float, float], x_barrier_m: float,
+                 changing: np.ndarray, template: np.ndarray, scale: int):
+        import cv2
+
+        self._cv2, self.scale = cv2, scale
+        rows, cols = geometry.frame_shape
+        self.size = (max(cols // scale, 1), max(rows // scale, 1))  # (width, height)
+        v, u = np.mgrid[0:self.size[1], 0:self.size[0]] * scale + 0.5 * (scale - 1)  # pixel centres
+        x, z = geometry.to_bed(u, v)
+        self.x, self.z = x.astype(np.float32), z.astype(np.float32)
+        self.above = z > 0.0
+        if scale > 1:  # a pixel changes when any full-size pixel in it does
+            changing = cv2.resize(changing.astype(np.float32), self.size, interpolation=cv2.INTER_AREA) > 0
+            template = cv2.resize(template, self.size, interpolation=cv2.INTER_AREA)
+        self.changing = changing | (self.above & ((x < x_view[0] + EDGE_M) | (x > x_barrier_m + EDGE_M)))
+        clearance = int(np.ceil(CLEARANCE_PX / scale))
+        self.kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * clearance + 1,) * 2)
+        self.template = template
+        self.hann = cv2.createHanningWindow(self.size, cv2.CV_32F)
+
+    def estimate(self, image: np.ndarray, static: np.ndarray) -> tuple[float, float] | None:
+        """The shift of ``image`` (smoothed, this size) against the template seen through
+        ``static``, in full-size pixels; None when too few pixels are static or no peak."""
+        usable = static.view(bool)
+        if int(np.count_nonzero(usable)) < MIN_STATIC_PIXELS / self.scale**2:
+            return None
+        window = self._cv2.GaussianBlur(static.astype(np.float32), (0, 0), FEATHER_PX / self.scale) * self.hann
+        a = (self.template - float(self.template[usable].mean())) * window
+        b = (image - float(image[usable].mean())) * window
+        found = _correlation_peak(a, b, MAX_SHIFT_PX // self.scale)
+        return None if found is None else (found[0] * self.scale, found[1] * self.scale)
+
+
+def _correlation_peak(a: np.ndarray, b: np.ndarray, max_shift: int = MAX_SHIFT_PX) -> tuple[float, float] | None:
     """The shift of ``b`` against ``a`` at the whitened cross-correlation's peak (module
-    docstring), or None when the peak lies beyond :data:`MAX_SHIFT_PX` or is not a peak."""
+    docstring), or None when the peak lies beyond ``max_shift`` or is not a peak."""
     spectrum = np.fft.rfft2(b) * np.conj(np.fft.rfft2(a))
     spectrum /= np.abs(spectrum) ** WHITENING + 1e-12
     c = np.fft.irfft2(spectrum, s=a.shape)
     c = np.fft.fftshift(c)  # zero shift at the centre
     rows, cols = c.shape
     r0, c0 = rows // 2, cols // 2
-    lo_r, lo_c = max(r0 - MAX_SHIFT_PX, 1), max(c0 - MAX_SHIFT_PX, 1)
-    part = c[lo_r:min(r0 + MAX_SHIFT_PX + 1, rows - 1), lo_c:min(c0 + MAX_SHIFT_PX + 1, cols - 1)]
+    lo_r, lo_c = max(r0 - max_shift, 1), max(c0 - max_shift, 1)
+    part = c[lo_r:min(r0 + max_shift + 1, rows - 1), lo_c:min(c0 + max_shift + 1, cols - 1)]
     i, j = np.unravel_index(int(np.argmax(part)), part.shape)
     i, j = i + lo_r, j + lo_c
     if i in (lo_r, lo_r + part.shape[0] - 1) or j in (lo_c, lo_c + part.shape[1] - 1):

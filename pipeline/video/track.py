@@ -17,7 +17,6 @@ rectified, segmented (:mod:`pipeline.video.segment`) and reduced to
 """
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -119,7 +118,7 @@ def analyse(
             first = frame
             stabiliser = Stabiliser(frame, geometry, x_view, x_barrier_m, led_roi_px,
                                     _mask_pixels(mask, geometry) if mask else None, BACKGROUND_FRAMES)
-        shift = stabiliser.shift(frame, functools.partial(stabiliser.static, grid.x_m, previous))
+        shift = stabiliser.shift(frame, grid.x_m, previous)
         shifts.append(shift)
         led = _led_level(frame, led_slice, shift) if led_slice else np.nan
         rect = grid.rectify(frame, shift)

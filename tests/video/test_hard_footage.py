@@ -89,11 +89,11 @@ def _shaky_renderer(seed: int, shake: bool = True):
     return video_renderer(plan, seed), camera, geometry
 
 
-def _static_after(renderer, stabiliser, k):
-    """The static pixels given the previous frame's material, as the tracker gives them."""
+def _previous_material(renderer, k):
+    """The previous frame's material heights on the bed, as the tracker gives them."""
     flow, x, t = renderer.flow, np.linspace(1.80, 2.50, 400), renderer.times[max(k - 1, 0)]
     heights = np.where(x <= float(sg.front_position(np.array(t), flow.front)), flow_height(x, t, flow), 0.0)
-    return lambda: stabiliser.static(x, heights)
+    return x, heights
 
 
 def test_a_shaking_camera_is_registered_to_its_first_frame():
@@ -105,7 +105,7 @@ def test_a_shaking_camera_is_registered_to_its_first_frame():
     du, dv = shake_offsets(renderer.times, camera)
     errors = []
     for k in range(camera.n_frames):
-        found = stabiliser.shift(renderer.frame_u8(k), _static_after(renderer, stabiliser, k))
+        found = stabiliser.shift(renderer.frame_u8(k), *_previous_material(renderer, k))
         if np.hypot(du[k], dv[k]) >= MIN_SHIFT_PX + 0.3:  # then it must have been corrected
             assert found != (0.0, 0.0), k
         if found != (0.0, 0.0):
@@ -117,7 +117,7 @@ def test_a_shaking_camera_is_registered_to_its_first_frame():
 def test_a_still_camera_is_left_as_it_is():
     renderer, camera, geometry = _shaky_renderer(3, shake=False)
     stabiliser = Stabiliser(renderer.frame_u8(0), geometry, (1.80, 2.50), 2.50, list(camera.led_roi_px))
-    shifts = {stabiliser.shift(renderer.frame_u8(k), _static_after(renderer, stabiliser, k))
+    shifts = {stabiliser.shift(renderer.frame_u8(k), *_previous_material(renderer, k))
               for k in range(camera.n_frames)}
     assert shifts == {(0.0, 0.0)} and not stabiliser.shaking
 
